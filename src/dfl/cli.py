@@ -304,7 +304,7 @@ def _run_simulate(args) -> int:
     if args.trajectory:
         trajectory = from_csv(args.trajectory, study.n)
         if not args.allow_outside_limits:
-            check_limits(trajectory, study.joint_limits, np.linspace(0.0, opts.duration_s, 2001))
+            check_limits(trajectory, study.joint_limits, until=opts.duration_s)
     gains = study.gains()
     continuous = args.method == "continuous"
     if not continuous:

@@ -951,11 +951,8 @@ class Study:
             raise StudyError(key, str(exc)) from None
         if tv["check_limits"]:
             span = max(duration_s, float(traj.duration) if math.isfinite(traj.duration) else 0.0)
-            times = np.linspace(0.0, span, max(2001, int(span * 1000) + 1))
-            if isinstance(traj, tr.PiecewisePolynomialTrajectory):
-                times = np.union1d(times, traj.breaks)
             try:
-                tr.check_limits(traj, self.joint_limits, t=times)
+                tr.check_limits(traj, self.joint_limits, until=span)
             except ValueError as exc:
                 raise StudyError(key, f"{exc} (set trajectory.check_limits = false to allow it)") from None
         return traj

@@ -290,7 +290,6 @@ def test_integrator_alone_against_scipy(puma, use_if):
     from dfl.simulate import engine, kernels
 
     P = engine._plant_bundle(puma)
-    C = engine._controller_bundle(puma)
     S = engine._scratch(6)
     x = np.concatenate([np.full(6, 0.3), np.full(6, 0.5)])
     V = np.array([10.0, 25.0, 5.0, 2.0, -2.0, 1.0])
@@ -298,9 +297,9 @@ def test_integrator_alone_against_scipy(puma, use_if):
                     atol=1e-13).y[:, -1]
     out = x.copy()
     stats = np.zeros(3, np.int64)
-    st = kernels.integrate_held(P, C, out, V, 0.0, 0.3, 1e-10, 1e-12, use_if, S, np.zeros((13, 12)),
+    st = kernels.integrate_held(P, out, V, 0.0, 0.3, 1e-10, 1e-12, use_if, S, np.zeros((13, 12)),
                                 np.zeros((8, 12)), np.zeros(12), engine._if_buffers(6), np.zeros(2), stats,
-                                np.zeros(4, np.int64), np.zeros(1), engine._dummy_trajectory(6), np.zeros(6))
+                                np.zeros(4, np.int64), np.zeros(1))
     assert st == 0
     assert np.abs(out[:6] - ref[:6]).max() <= 1e-10
     assert np.abs(out[6:] - ref[6:]).max() <= 1e-9

@@ -14,6 +14,7 @@ from dfl.simulate import (
     via_points,
 )
 from dfl.simulate import kernels
+from dfl.simulate.trajectories import PiecewisePolynomialTrajectory
 
 
 def numeric_derivative(traj, t, h=1e-5):
@@ -162,6 +163,41 @@ def test_check_limits_names_joint_and_time():
         check_limits(tr, np.zeros((5, 2)))
     with pytest.raises(ValueError, match="infinite duration"):
         check_limits(sinusoid(0.1, 1.0, n_joints=6), np.tile([-1.0, 1.0], (6, 1)))
+
+
+def _parabola(peak_time, peak, n=2):
+    """One segment on [0, 1] s: q = peak - (t - peak_time)^2 on joint 2, zero on the others."""
+    coefs = np.zeros((1, 6, n))
+    coefs[0, 0, 1] = peak - peak_time**2
+    coefs[0, 1, 1] = 2 * peak_time
+    coefs[0, 2, 1] = -1.0
+    return PiecewisePolynomialTrajectory(breaks=np.array([0.0, 1.0]), coefs=coefs)
+
+
+def test_check_limits_is_exact_between_grid_points():
+    # the peak (0.8 rad at 0.5003 s) overshoots the limit by 1e-9 rad; on the 1 ms grid
+    # the largest value is 0.8 - 9e-8 rad, so a grid check passes it
+    tr = _parabola(0.5003, 0.8)
+    limits = np.array([[-1.0, 1.0], [-1.0, 0.8 - 1e-9]])
+    grid = np.linspace(0.0, 1.0, 1001)
+    check_limits(tr, limits, t=grid)            # the grid misses it
+    with pytest.raises(ValueError, match=r"joint 2 has q_d = 0.8 rad at t = 0.5003 s"):
+        check_limits(tr, limits)
+    with pytest.raises(ValueError, match=r"joint 2 .* at t = 0.5003 s"):
+        check_limits(tr, limits, until=0.6)
+    check_limits(tr, limits, until=0.5)         # the peak lies after the checked interval
+    check_limits(tr, np.array([[-1.0, 1.0], [-1.0, 0.8]]))     # touching the limit is allowed
+
+
+def test_check_limits_until_is_validated():
+    tr = paper_trajectory(2)
+    limits = np.tile([-1.0, 1.0], (2, 1))
+    for bad in (-1.0, math.inf, math.nan, "x"):
+        with pytest.raises(ValueError, match="until must be a finite number >= 0 s"):
+            check_limits(tr, limits, until=bad)
+    check_limits(sinusoid(0.1, 1.0, n_joints=2), limits, until=3.0)
+    with pytest.raises(ValueError, match=r"joint 1 has q_d = 0.500\d* rad at t = 0.157 s"):
+        check_limits(sinusoid(0.6, 1.0, n_joints=2), np.tile([-0.5, 0.5], (2, 1)), until=3.0)
 
 
 @pytest.mark.parametrize("call, match", [

@@ -354,6 +354,20 @@ class Arm:
         """Gravity acceleration in the base frame, m/s^2, shape (3,)."""
         return np.array(self.model.gravity.linear)
 
+    def chain_parameters(self):
+        """The compiled-kernel description of this arm (:class:`dfl.models.compiled.ChainParameters`).
+
+        Extracted from :attr:`model` on the first call and kept: like the model, it is
+        a description that does not change after construction.
+        """
+        params = self.__dict__.get("_chain_parameters")
+        if params is None:
+            from .compiled import ChainParameters
+
+            params = ChainParameters.from_pinocchio(self.model)
+            self.__dict__["_chain_parameters"] = params
+        return params
+
     def link_masses(self) -> np.ndarray:
         """Mass of each joint's body, kg, shape (n,)."""
         return np.array([self.model.inertias[j].mass for j in range(1, self.model.njoints)])

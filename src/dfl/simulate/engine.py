@@ -220,18 +220,13 @@ def _check_common(plant, trajectory, duration, x0, rtol, atol, controller_plant,
         x0 = as_vector("x0", x0, 2 * n)
     if check_joint_limits:
         plant.arm.check_within_limits(x0[:n], "x0[:n] (initial q)")
-        grid = np.linspace(0.0, T, max(2, int(min(T, 1e4) * 1000) + 1))
-        if hasattr(trajectory, "breaks"):
-            grid = np.union1d(grid, trajectory.breaks[trajectory.breaks <= T])
-        check_limits(trajectory, plant.joint_limits, grid)
+        check_limits(trajectory, plant.joint_limits, until=T)
     return plant, n, T, x0.copy(), rtol, atol, qb, qdb, cp
 
 
 # =========================================================================== kernel bundles
 def _chain_args(plant: Plant) -> tuple:
-    from ..models.compiled import ChainParameters
-
-    return ChainParameters.from_pinocchio(plant.arm.model).kernel_args()
+    return plant.arm.chain_parameters().kernel_args()
 
 
 def _controller_bundle(plant: Plant) -> tuple:
@@ -262,11 +257,6 @@ def _if_buffers(n: int) -> tuple:
     """(lam, Tm, Tinv, qref, phi table, table key) of the exponential integrator
     (``qref[n] == 0``: not built yet; see kernels._dop853_step)."""
     return (np.zeros(n), np.eye(n), np.eye(n), np.zeros(n + 1), np.zeros((13, 4, n)), np.zeros(2))
-
-
-def _dummy_trajectory(n: int) -> tuple:
-    z = np.zeros(n)
-    return (0, np.array([0.0, 1.0]), np.zeros((1, 6, n)), z, z, z, z)
 
 
 def _post_process(plant: Plant, trajectory: Trajectory, t, q, qd, qdd, V):
@@ -375,7 +365,7 @@ def simulate_continuous(plant: Plant, gains, trajectory: Trajectory, duration: f
         Tr = trajectory.kernel_spec()
         S = _scratch(n)
         K = np.zeros((13, 2 * n))
-        W2, f, IF = np.zeros((8, 2 * n)), np.zeros(2 * n), _if_buffers(n)
+        W2, f = np.zeros((8, 2 * n)), np.zeros(2 * n)
         Vh, Vc = np.zeros(n), np.zeros(n)
         X = np.zeros((n_pts, 2 * n))
         QDD = np.zeros((n_pts, n))
@@ -392,7 +382,7 @@ def simulate_continuous(plant: Plant, gains, trajectory: Trajectory, duration: f
         for i0 in range(0, n_pts, chunk):
             i1 = min(n_pts, i0 + chunk)
             status = _k.continuous_run(i0, i1, t_out, P, C, Tr, Kp, Kd, Vmax, bool(saturate), rtol, atol, qb, qdb,
-                                       x, hstate, S, K, W2, f, IF, Vh, Vc, X, QDD, Vo, Vco, stats, info, finfo)
+                                       x, hstate, S, K, W2, f, Vh, Vc, X, QDD, Vo, Vco, stats, info, finfo)
             done = int(info[3])
             if status != 0:
                 break
@@ -657,8 +647,6 @@ def simulate_digital(plant: Plant, controller, gains, trajectory: Trajectory, du
         finfo = np.zeros(1)
         hstate = np.zeros(2)
         qres_arr = np.zeros(n) if qres is None else np.array(qres, dtype=float)
-        Tr = _dummy_trajectory(n)
-        Kp_dummy = np.zeros(n)
         # the controller may reuse the plant's last evaluation when it sees exactly the plant
         reuse = cp is plant and qres is None and velocity == "sampled"
         chunk = K if progress is None else max(1, math.ceil(K / _PROGRESS_CHUNKS))
@@ -669,7 +657,7 @@ def simulate_digital(plant: Plant, controller, gains, trajectory: Trajectory, du
                 k0, k1, K, Ts, T, P, C, num, den, qd_s, qdd_s, qddd_s, d, qres_arr,
                 0 if velocity == "sampled" else 1, Vmax, bool(saturate), rtol, atol, qb, qdb, N, reuse,
                 integrator == "exponential", x, hstate, E, W, qprev, qd0, Vline, Sline, Iline, S, Kst, W2, f, IF,
-                Vh, Tr, Kp_dummy,
+                Vh,
                 S_arr["Qm"], S_arr["Qde"], S_arr["Es"], S_arr["Ws"], S_arr["Vv"], S_arr["Us"], S_arr["Vcs"],
                 S_arr["Vks"], S_arr["Vas"], Sats, Aidx, Tout, Xout, QDD, Vout, Oidx, stats, info, finfo)
             if status != 0:

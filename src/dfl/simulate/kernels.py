@@ -230,7 +230,7 @@ _NST = 12  # stages; K has _NST + 1 rows (the last one is f at the new point)
 
 
 # --------------------------------------------------------------------------- dynamics
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _bias_and_inertia(A, q, qd, b, M):
     """``b <- c(q, qd) + g(q)`` and ``M <- M(q)`` (rigid arm) sharing one set of joint rotations.
 
@@ -332,7 +332,7 @@ def _plant_factor(P, q, qd, M, b, ddiag):
     return True
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _model_torque(C, q, qd, v, M, b, out):
     """Controller's ``u = (M(q) + diag(Jr)) v + c + g + Dm qd`` [N m] into out."""
     n = q.shape[0]
@@ -435,16 +435,22 @@ def _continuous_law(t, q, qd, C, T, Kp, Kd, Vmax, sat_on, S, V, Vc):
 
 
 @numba.njit(cache=True)
-def _rhs(mode, t, x, P, C, T, Vh, Kp, Kd, Vmax, sat_on, S, out):
-    """dx/dt into out; mode 0: held voltage Vh; mode 1: continuous law (Vh is overwritten)."""
+def _rhs(t, x, P, law, Vh, S, out):
+    """dx/dt into out; returns False if D(q) is not positive definite.
+
+    ``law`` None: the plant under the held voltage ``Vh`` (the digital loop). Then the
+    branch below is removed at compile time and this function is small enough for LLVM
+    to inline it into the integrator's stages. ``law = (C, T, Kp, Kd, Vmax, sat_on)``: the
+    continuous computed-torque law sets ``Vh`` at ``(t, x)`` first.
+    """
     n = x.shape[0] // 2
     q = S[8]
     qd = S[9]
     for i in range(n):
         q[i] = x[i]
         qd[i] = x[n + i]
-    if mode == 1:
-        _continuous_law(t, q, qd, C, T, Kp, Kd, Vmax, sat_on, S, Vh, S[6])
+    if law is not None:
+        _continuous_law(t, q, qd, law[0], law[1], law[2], law[3], law[4], law[5], S, Vh, S[6])
     acc = S[7]
     ok = plant_acceleration(P, q, qd, Vh, acc)
     for i in range(n):
@@ -464,7 +470,7 @@ def _rms_scaled(a, y, rtol, atol):
 
 
 @numba.njit(cache=True)
-def _initial_step(mode, t0, x, f, interval, P, C, T, Vh, Kp, Kd, Vmax, sat_on, S, ytmp, f1, rtol, atol, stats):
+def _initial_step(t0, x, f, interval, P, law, Vh, S, ytmp, f1, rtol, atol, stats):
     """Hairer's starting step (scipy.integrate._ivp.common.select_initial_step, order 7)."""
     d0 = _rms_scaled(x, x, rtol, atol)
     d1 = _rms_scaled(f, x, rtol, atol)
@@ -476,7 +482,7 @@ def _initial_step(mode, t0, x, f, interval, P, C, T, Vh, Kp, Kd, Vmax, sat_on, S
         h0 = interval
     for i in range(x.shape[0]):
         ytmp[i] = x[i] + h0 * f[i]
-    _rhs(mode, t0 + h0, ytmp, P, C, T, Vh, Kp, Kd, Vmax, sat_on, S, f1)
+    _rhs(t0 + h0, ytmp, P, law, Vh, S, f1)
     stats[0] += 1
     s = 0.0
     for i in range(x.shape[0]):
@@ -490,7 +496,7 @@ def _initial_step(mode, t0, x, f, interval, P, C, T, Vh, Kp, Kd, Vmax, sat_on, S
     return min(100.0 * h0, h1, interval)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _phis(lam, tau):
     """``(exp(x), (exp(x) - 1)/lam, (exp(x) - 1 - x)/lam^2)`` with ``x = lam tau``.
 
@@ -568,7 +574,7 @@ def _if_stage(f, cz, lam, tb, Tm, Ti, out):
 
 
 @numba.njit(cache=True)
-def _dop853_step(mode, t, x, f, h, IF, use_if, P, C, T, Vh, Kp, Kd, Vmax, sat_on, S, K, W2, rtol, atol, stats):
+def _dop853_step(t, x, f, h, IF, use_if, P, law, Vh, S, K, W2, rtol, atol, stats):
     """One DOP853 step of size h from (t, x) with derivative f = f(t, x).
 
     Without integrating factor (``use_if`` False) this is scipy's DOP853 step (``G = f``).
@@ -593,9 +599,6 @@ def _dop853_step(mode, t, x, f, h, IF, use_if, P, C, T, Vh, Kp, Kd, Vmax, sat_on
     """
     n2 = x.shape[0]
     n = n2 // 2
-    lam = IF[0]
-    Tm = IF[1]
-    Ti = IF[2]
     ytmp = W2[0]
     xnew = W2[1]
     fnew = W2[2]
@@ -606,7 +609,9 @@ def _dop853_step(mode, t, x, f, h, IF, use_if, P, C, T, Vh, Kp, Kd, Vmax, sat_on
     cz = S[14]
     er = W2[7]
     ok = True
-    if use_if:
+    if IF is not None and use_if:
+        lam = IF[0]
+        Ti = IF[2]
         tab = IF[4]
         key = IF[5]
         if key[1] != 1.0 or key[0] != h:
@@ -631,30 +636,35 @@ def _dop853_step(mode, t, x, f, h, IF, use_if, P, C, T, Vh, Kp, Kd, Vmax, sat_on
             K[0, i] = f[i]
     for s in range(1, _NST):
         tau = _C[s] * h
+        # ytmp = xv + h sum_j A[s, j] K[j]: the loop over the state innermost (vectorised)
         for i in range(n2):
-            acc = 0.0
-            for j in range(s):
-                a = _A[s, j]
-                if a != 0.0:
-                    acc += a * K[j, i]
-            ytmp[i] = xv[i] + h * acc
-        if use_if:
-            _if_state(ytmp, cz, IF[4][s], Tm, ys)
-            if not _rhs(mode, t + tau, ys, P, C, T, Vh, Kp, Kd, Vmax, sat_on, S, K[s]):
+            ytmp[i] = 0.0
+        for j in range(s):
+            a = _A[s, j]
+            if a != 0.0:
+                for i in range(n2):
+                    ytmp[i] += a * K[j, i]
+        for i in range(n2):
+            ytmp[i] = xv[i] + h * ytmp[i]
+        if IF is not None and use_if:
+            _if_state(ytmp, cz, IF[4][s], IF[1], ys)
+            if not _rhs(t + tau, ys, P, law, Vh, S, K[s]):
                 ok = False
-            _if_stage(K[s], cz, lam, IF[4][s], Tm, Ti, K[s])
+            _if_stage(K[s], cz, IF[0], IF[4][s], IF[1], IF[2], K[s])
         else:
-            if not _rhs(mode, t + tau, ytmp, P, C, T, Vh, Kp, Kd, Vmax, sat_on, S, K[s]):
+            if not _rhs(t + tau, ytmp, P, law, Vh, S, K[s]):
                 ok = False
     for i in range(n2):
-        acc = 0.0
-        for j in range(_NST):
-            bj = _B[j]
-            if bj != 0.0:
-                acc += bj * K[j, i]
-        xnv[i] = xv[i] + h * acc
-    if use_if:
-        _if_state(xnv, cz, IF[4][_NST], Tm, xnew)
+        xnv[i] = 0.0
+    for j in range(_NST):
+        bj = _B[j]
+        if bj != 0.0:
+            for i in range(n2):
+                xnv[i] += bj * K[j, i]
+    for i in range(n2):
+        xnv[i] = xv[i] + h * xnv[i]
+    if IF is not None and use_if:
+        _if_state(xnv, cz, IF[4][_NST], IF[1], xnew)
     else:
         for i in range(n2):
             xnew[i] = xnv[i]
@@ -665,19 +675,22 @@ def _dop853_step(mode, t, x, f, h, IF, use_if, P, C, T, Vh, Kp, Kd, Vmax, sat_on
     stats[0] += _NST
     if not finite:
         return np.inf, ok
-    if not _rhs(mode, t + h, xnew, P, C, T, Vh, Kp, Kd, Vmax, sat_on, S, fnew):
+    if not _rhs(t + h, xnew, P, law, Vh, S, fnew):
         ok = False
     # error estimates (E3[12] = E5[12] = 0: the stage at the new point is not needed)
     for i in range(n2):
-        e5 = 0.0
-        e3 = 0.0
-        for j in range(_NST):
-            e5 += _E5[j] * K[j, i]
-            e3 += _E3[j] * K[j, i]
-        xv[i] = e5
-        xnv[i] = e3
-    if use_if:
+        xv[i] = 0.0
+        xnv[i] = 0.0
+    for j in range(_NST):
+        c5 = _E5[j]
+        c3 = _E3[j]
+        if c5 != 0.0 or c3 != 0.0:
+            for i in range(n2):
+                xv[i] += c5 * K[j, i]
+                xnv[i] += c3 * K[j, i]
+    if IF is not None and use_if:
         # the error is linear in v: map it with the linear part exp(L h) only
+        Tm = IF[1]
         tb = IF[4][_NST]
         for i in range(n):
             e = tb[0, i]
@@ -790,8 +803,8 @@ def _check_state(x, qb, qdb, info):
 
 
 @numba.njit(cache=True)
-def _integrate(mode, t0, span, x, f, hstate, restart, IF, use_if, P, C, T, Vh, Kp, Kd, Vmax, sat_on, S, K, W2,
-               rtol, atol, qb, qdb, stats, info, finfo):
+def _integrate(t0, span, x, f, hstate, restart, IF, use_if, P, law, Vh, S, K, W2, rtol, atol, qb, qdb, stats, info,
+               finfo):
     """Advance x from t0 to t0 + span (f = f(t0, x) on entry, f at the end on exit). Returns status.
 
     Steps are taken in the local time ``tau`` in ``[0, span]``, so a step covering the
@@ -819,8 +832,7 @@ def _integrate(mode, t0, span, x, f, hstate, restart, IF, use_if, P, C, T, Vh, K
     if restart and hstate[1] > 0.0:
         h = hstate[1]
     if h <= 0.0:
-        h = _initial_step(mode, t0, x, f, span, P, C, T, Vh, Kp, Kd, Vmax, sat_on, S, ytmp, K[1],
-                          rtol, atol, stats)
+        h = _initial_step(t0, x, f, span, P, law, Vh, S, ytmp, K[1], rtol, atol, stats)
     min_step = 10.0 * _EPS * max(abs(t0), abs(t0 + span))
     steps = 0
     while tau < span:
@@ -834,8 +846,7 @@ def _integrate(mode, t0, span, x, f, hstate, restart, IF, use_if, P, C, T, Vh, K
                 info[1] = -1
                 finfo[0] = t0 + tau
                 return STATUS_STEP_UNDERFLOW
-            err, ok = _dop853_step(mode, t0 + tau, x, f, h_try, IF, use_if, P, C, T, Vh, Kp, Kd, Vmax, sat_on, S,
-                                   K, W2, rtol, atol, stats)
+            err, ok = _dop853_step(t0 + tau, x, f, h_try, IF, use_if, P, law, Vh, S, K, W2, rtol, atol, stats)
             if not ok:
                 info[0] = STATUS_NOT_PD
                 info[1] = -1
@@ -883,7 +894,7 @@ def _integrate(mode, t0, span, x, f, hstate, restart, IF, use_if, P, C, T, Vh, K
 def digital_run(k0, k1, n_samples, Ts, t_end, P, C, num, den, qd_s, qdd_s, qddd_s, delay, qres, vel_mode,
                 Vmax, sat_on, rtol, atol, qb, qdb, n_dense, reuse, use_if,
                 x, hstate, E, W, qprev, qd0, Vline, Sline, Iline,
-                S, K, W2, f, IF, Vh, T, Kp,
+                S, K, W2, f, IF, Vh,
                 Qm, Qde, Es, Ws, Vv, Us, Vcs, Vks, Vas, Sats, Aidx,
                 Tout, Xout, QDDout, Vout, Oidx, stats, info, finfo):
     """Run controller samples ``k0 <= k < k1`` of a digital computed-torque loop.
@@ -910,8 +921,6 @@ def digital_run(k0, k1, n_samples, Ts, t_end, P, C, num, den, qd_s, qdd_s, qddd_
     sampled velocity), the controller's ``D(q_k)`` and ``c + g`` (then equal to the plant's).
     """
     n = qd_s.shape[1]
-    mode = np.int64(0)  # typed values, not literals: one compiled integrator for every entry point
-    no_sat = np.bool_(False)
     m = num.shape[1]
     M = S[0]
     b = S[1]
@@ -919,7 +928,6 @@ def digital_run(k0, k1, n_samples, Ts, t_end, P, C, num, den, qd_s, qdd_s, qddd_
     u = S[3]
     qm = S[4]
     qde = S[5]
-    dummy_T = T
     for k in range(k0, k1):
         tk = k * Ts
         span = Ts                      # exactly Ts for every full interval
@@ -1029,7 +1037,7 @@ def digital_run(k0, k1, n_samples, Ts, t_end, P, C, num, den, qd_s, qdd_s, qddd_
             for i in range(n):
                 f[n + i] += dq[i]
         else:
-            _rhs(mode, tk, x, P, C, dummy_T, Vh, Kp, Kp, Vmax, no_sat, S, f)
+            _rhs(tk, x, P, None, Vh, S, f)
             stats[0] += 1
         if use_if:
             # exponential integrator: the motor damping -D(q)^-1 Dm from the Cholesky factor of
@@ -1057,8 +1065,8 @@ def digital_run(k0, k1, n_samples, Ts, t_end, P, C, num, den, qd_s, qdd_s, qddd_
                 QDDout[o, i] = f[n + i]
                 Vout[o, i] = Vh[i]
             Oidx[o] = k
-            st = _integrate(mode, tj, sub, x, f, hstate, j == 0, IF, use_if, P, C, dummy_T, Vh, Kp, Kp, Vmax, no_sat, S,
-                            K, W2, rtol, atol, qb, qdb, stats, info, finfo)
+            st = _integrate(tj, sub, x, f, hstate, j == 0, IF, use_if, P, None, Vh, S, K, W2, rtol, atol, qb, qdb,
+                            stats, info, finfo)
             if st != STATUS_OK:
                 info[2] = k
                 info[3] = o + 1
@@ -1081,7 +1089,7 @@ def digital_run(k0, k1, n_samples, Ts, t_end, P, C, num, den, qd_s, qdd_s, qddd_
 # --------------------------------------------------------------------------- continuous loop
 @numba.njit(cache=True)
 def continuous_run(i0, i1, t_out, P, C, T, Kp, Kd, Vmax, sat_on, rtol, atol, qb, qdb,
-                   x, hstate, S, K, W2, f, IF, Vh, Vc,
+                   x, hstate, S, K, W2, f, Vh, Vc,
                    Xout, QDDout, Vout, Vcout, stats, info, finfo):
     """Integrate the continuous computed-torque loop through output points ``i0 <= i < i1``.
 
@@ -1091,19 +1099,19 @@ def continuous_run(i0, i1, t_out, P, C, T, Kp, Kd, Vmax, sat_on, rtol, atol, qb,
     ``info = [status, joint, -, n_output_done]``, ``finfo[0]`` the time.
     """
     n = x.shape[0] // 2
-    mode = np.int64(1)  # typed values, not literals: one compiled integrator for every entry point
-    no_if = np.bool_(False)
+    law = (C, T, Kp, Kd, Vmax, sat_on)
     for o in range(i0, i1):
         if o == 0:
-            _rhs(mode, t_out[0], x, P, C, T, Vh, Kp, Kd, Vmax, sat_on, S, f)
+            _rhs(t_out[0], x, P, law, Vh, S, f)
             stats[0] += 1
             if not _check_state(x, qb, qdb, info):
                 finfo[0] = t_out[0]
                 info[3] = 0
                 return info[0]
         else:
-            st = _integrate(mode, t_out[o - 1], t_out[o] - t_out[o - 1], x, f, hstate, False, IF, no_if, P, C, T, Vh, Kp, Kd, Vmax,
-                            sat_on, S, K, W2, rtol, atol, qb, qdb, stats, info, finfo)
+            # IF None: the exponential integrator's code is left out of this loop at compile time
+            st = _integrate(t_out[o - 1], t_out[o] - t_out[o - 1], x, f, hstate, False, None, False, P, law, Vh, S,
+                            K, W2, rtol, atol, qb, qdb, stats, info, finfo)
             if st != STATUS_OK:
                 info[3] = o
                 return st
@@ -1124,17 +1132,13 @@ def continuous_run(i0, i1, t_out, P, C, T, Kp, Kd, Vmax, sat_on, rtol, atol, qb,
 
 # --------------------------------------------------------------------------- held-voltage utility
 @numba.njit(cache=True)
-def integrate_held(P, C, x, V, t0, t1, rtol, atol, use_if, S, K, W2, f, IF, hstate, stats, info, finfo, T, Kp):
+def integrate_held(P, x, V, t0, t1, rtol, atol, use_if, S, K, W2, f, IF, hstate, stats, info, finfo):
     """Integrate the plant with constant voltages V from t0 to t1 (x updated in place). Returns status.
 
     The integrator alone, for tests and benchmarks; ``use_if``: exponential variant with
-    ``L`` from ``D(q(t0))``. ``C`` (a controller bundle, unused
-    here) and ``T`` (a trajectory bundle, unused) only give the same compiled
-    specialization as :func:`digital_run`.
+    ``L`` from ``D(q(t0))``.
     """
-    mode = np.int64(0)  # typed values, not literals: one compiled integrator for every entry point
-    no_sat = np.bool_(False)
-    _rhs(mode, t0, x, P, C, T, V, Kp, Kp, V, no_sat, S, f)
+    _rhs(t0, x, P, None, V, S, f)
     stats[0] += 1
     if use_if:
         n = x.shape[0] // 2
@@ -1147,8 +1151,8 @@ def integrate_held(P, C, x, V, t0, t1, rtol, atol, use_if, S, K, W2, f, IF, hsta
             finfo[0] = t0
             return STATUS_NOT_PD
         _damping_modes(S[0], P[10], IF)
-    return _integrate(mode, t0, t1 - t0, x, f, hstate, True, IF, use_if, P, C, T, V, Kp, Kp, V, no_sat, S, K, W2,
-                      rtol, atol, 1e300, 1e300, stats, info, finfo)
+    return _integrate(t0, t1 - t0, x, f, hstate, True, IF, use_if, P, None, V, S, K, W2, rtol, atol, 1e300, 1e300,
+                      stats, info, finfo)
 
 
 # --------------------------------------------------------------------------- cache consistency
