@@ -454,6 +454,50 @@ def test_unaligned_axis_extracted():
     np.testing.assert_array_equal(params.axis[0], axis)
 
 
+def test_z_aligned_frames_turn_every_joint_about_z_and_keep_the_physics():
+    """kernel_args() use z-aligned frames: each Q_i maps e_z onto the joint axis, and the
+    link's mass, COM and inertia follow, so the joint-space dynamics are those of pinocchio."""
+    rng = np.random.default_rng(11)
+    model = random_model(rng, 5, tree=True)       # RX, RY, RZ and unaligned axes
+    params = ChainParameters.from_pinocchio(model)
+    z = params.z_aligned()
+    assert z is params.z_aligned() and z.z_aligned() is z
+    np.testing.assert_array_equal(z.axis, np.tile([0.0, 0.0, 1.0], (5, 1)))
+    np.testing.assert_array_equal(z.mass, params.mass)
+    # the link inertia about the joint axis is the same number in both frames
+    for i in range(5):
+        a = params.axis[i]
+        I_O = params.inertia_com[i] + params.mass[i] * (params.com[i] @ params.com[i] * np.eye(3)
+                                                        - np.outer(params.com[i], params.com[i]))
+        c = z.com[i]
+        I_Oz = z.inertia_com[i] + z.mass[i] * (c @ c * np.eye(3) - np.outer(c, c))
+        assert abs(a @ I_O @ a - I_Oz[2, 2]) <= 1e-12 * max(1.0, abs(I_Oz[2, 2]))
+        assert abs(np.linalg.norm(params.com[i]) - np.linalg.norm(c)) <= 1e-14
+    data = model.createData()
+    args = params.kernel_args()
+    out = np.empty(5)
+    for _ in range(20):
+        q, qd, tau = rng.uniform(-2, 2, 5), rng.uniform(-2, 2, 5), rng.uniform(-5, 5, 5)
+        C.rnea_kernel(*args, q, qd, np.zeros(5), out)
+        assert_close(out, pin.rnea(model, data, q, qd, np.zeros(5)), what="rnea in z-aligned frames")
+
+
+def test_z_aligned_is_the_chain_itself_for_dh_arms():
+    params = ChainParameters.from_pinocchio(puma_model())     # DH: every joint turns about z
+    assert params.z_aligned() is params
+
+
+def test_aba_kernel_refuses_axes_other_than_z():
+    model = random_model(np.random.default_rng(3), 3)
+    params = ChainParameters.from_pinocchio(model)
+    if np.all(params.axis[:, 2] == 1.0):
+        pytest.skip("random model drew z axes only")
+    raw = (params.parent, params.placement_rotation, params.placement_translation, params.axis, params.mass,
+           params.com, params.inertia_com, params.gravity, params.workspace())
+    with pytest.raises(ValueError, match="every joint axis must be e_z"):
+        C.aba_kernel(*raw, np.zeros(3), np.zeros(3), np.zeros(3), np.ones(3), np.empty(3))
+
+
 def _model_with(joint, name="bad_joint", position=1):
     model = pin.Model()
     parent = 0

@@ -12,10 +12,23 @@ from dfl.report.claims import alternating_component
 DURATION = 0.3  # s: enough for every run, figure and claim to be computed
 
 
+PROGRESS = []
+
+
 @pytest.fixture(scope="module")
 def result(tmp_path_factory):
     out = tmp_path_factory.mktemp("repro") / "out"
-    return rp.reproduce(out_dir=out, duration=DURATION)
+    return rp.reproduce(out_dir=out, duration=DURATION, progress=lambda text, f: PROGRESS.append((text, f)))
+
+
+def test_progress_goes_from_0_to_1_without_going_back(result):
+    fractions = [f for _, f in PROGRESS]
+    assert fractions[0] == 0.0 and fractions[-1] == 1.0
+    assert all(b >= a for a, b in zip(fractions, fractions[1:])), PROGRESS
+    stages = [text for text, _ in PROGRESS]
+    for stage in ("design", "simulate continuous", "simulate digital_tustin", "simulate digital_prewarp",
+                  "delay, quantization, model error", "figures and report", "done"):
+        assert stage in stages
 
 
 def test_every_listed_file_is_written(result):

@@ -305,6 +305,26 @@ def test_integrator_alone_against_scipy(puma, use_if):
     assert np.abs(out[6:] - ref[6:]).max() <= 1e-9
 
 
+@pytest.mark.parametrize("proposal, steps", [(0.95, 1), (0.9, 1), (0.6, 2)])
+def test_restart_tries_the_whole_interval_when_the_proposal_is_close(puma, proposal, steps):
+    """After a voltage jump the first step is the one proposed after the previous interval's
+    first step, or the whole interval when that proposal is >= 0.9 of it (a predicted scaled
+    error <= 1): one 10 ms step instead of two for a smooth held-voltage interval."""
+    from dfl.simulate import engine, kernels
+
+    P = engine._plant_bundle(puma)
+    x = np.concatenate([np.full(6, 0.3), np.full(6, 0.1)])
+    V = np.array([1.0, 2.5, 0.5, 0.2, -0.2, 0.1])
+    stats = np.zeros(3, np.int64)
+    hstate = np.array([0.0, proposal * 0.01])
+    out = x.copy()
+    st = kernels.integrate_held(P, out, V, 0.0, 0.01, 1e-10, 1e-12, True, engine._scratch(6), np.zeros((13, 12)),
+                                np.zeros((8, 12)), np.zeros(12), engine._if_buffers(6), hstate, stats,
+                                np.zeros(4, np.int64), np.zeros(1))
+    assert st == 0
+    assert stats[1] == steps and stats[2] == 0
+
+
 @pytest.mark.parametrize("integrator", ["dop853", "exponential"])
 def test_both_integrators_against_the_reference(puma, tustin, gains, paper_traj, paper_reference, integrator):
     res = simulate_digital(puma, tustin, gains, paper_traj, 2.0, output="dense", points_per_interval=4,

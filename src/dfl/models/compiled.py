@@ -41,8 +41,14 @@ Kernels (all ``@numba.njit(cache=True)``, no fastmath)
     (parent, placement_rotation, placement_translation, axis, mass, com,
      inertia_com, gravity, work)
 
-(the eight arrays of :class:`ChainParameters` followed by a fresh workspace of
-shape ``(n, WORK_COLUMNS + n)``).  Then, with float64 C-contiguous arrays::
+(the eight arrays of :class:`ChainParameters`, re-expressed in *z-aligned*
+joint frames, followed by a fresh workspace of shape ``(n, WORK_COLUMNS + n)``).
+Every joint frame is turned by a constant rotation ``Q_i`` with ``Q_i e_z = axis_i``
+(``Q_i = I`` for a joint that already turns about ``z``, as every DH joint does), so
+that all joints of ``kernel_args()`` turn about their own ``z`` axis; the kernels'
+outputs are joint-space quantities and do not depend on that choice of link frames,
+and the Articulated-Body Algorithm exploits it (``aba_kernel`` refuses other axes).
+Then, with float64 C-contiguous arrays::
 
     rnea_kernel(*args, q, qd, qdd, out)          # out (n,)   <- tau  [N m]
     mass_matrix_kernel(*args, q, out)            # out (n, n) <- M(q) [kg m^2]
@@ -102,6 +108,19 @@ _REVOLUTE_AXES = {
 }
 _REVOLUTE_UNALIGNED = "JointModelRevoluteUnaligned"
 _AXIS_NORM_TOL = 1e-12
+
+
+def _rotation_from_z(axis: np.ndarray) -> np.ndarray:
+    """A rotation ``Q`` with ``Q e_z = axis`` (unit ``axis``, shape (3,)); exactly I for ``e_z``."""
+    a = np.asarray(axis, dtype=np.float64)
+    if a[0] == 0.0 and a[1] == 0.0 and a[2] > 0.0:
+        return np.eye(3)
+    c = float(a[2])                        # cos of the angle between e_z and a
+    if c < -1.0 + 1e-12:                   # a = -e_z: half a turn about x
+        return np.diag([1.0, -1.0, -1.0])
+    v = np.array([-a[1], a[0], 0.0])       # e_z x a
+    vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    return np.eye(3) + vx + vx @ vx / (1.0 + c)
 
 
 def make_workspace(n: int) -> np.ndarray:
@@ -229,20 +248,57 @@ class ChainParameters:
         """``(parent, placement_rotation, placement_translation, axis, mass, com,
         inertia_com, gravity, work)`` for the ``*_kernel`` functions.
 
-        Each call allocates a new workspace ``work``: build the tuple once,
-        outside hot loops, and use one tuple per thread.
+        The arrays describe the same chain in z-aligned joint frames
+        (:meth:`z_aligned`). Each call allocates a new workspace ``work``: build the
+        tuple once, outside hot loops, and use one tuple per thread.
         """
+        z = self.z_aligned()
         return (
-            self.parent,
-            self.placement_rotation,
-            self.placement_translation,
-            self.axis,
-            self.mass,
-            self.com,
-            self.inertia_com,
-            self.gravity,
+            z.parent,
+            z.placement_rotation,
+            z.placement_translation,
+            z.axis,
+            z.mass,
+            z.com,
+            z.inertia_com,
+            z.gravity,
             self.workspace(),
         )
+
+    def z_aligned(self) -> "ChainParameters":
+        """The same chain with every joint turning about the ``z`` axis of its own frame.
+
+        Joint ``i``'s frame is turned by the constant rotation ``Q_i`` that maps ``e_z``
+        onto ``axis_i`` (the identity when ``axis_i = e_z``): the placement becomes
+        ``(Q_p^T R_i Q_i, Q_p^T t_i)`` (``Q_p`` of the parent, identity for the base), the
+        centre of mass ``Q_i^T c_i`` and the inertia ``Q_i^T I_i Q_i``. Joint-space
+        quantities (``M``, ``g``, bias, forward dynamics) are unchanged. Computed once.
+        """
+        cached = self.__dict__.get("_z_aligned")
+        if cached is not None:
+            return cached
+        n = self.n
+        Q = np.empty((n, 3, 3))
+        for i in range(n):
+            Q[i] = _rotation_from_z(self.axis[i])
+        if np.all(Q == np.eye(3)):
+            out = self
+        else:
+            Rp = np.empty((n, 3, 3))
+            tp = np.empty((n, 3))
+            for i in range(n):
+                Qp = Q[self.parent[i]] if self.parent[i] >= 0 else np.eye(3)
+                Rp[i] = Qp.T @ self.placement_rotation[i] @ Q[i]
+                tp[i] = Qp.T @ self.placement_translation[i]
+            out = ChainParameters(
+                parent=self.parent, placement_rotation=Rp, placement_translation=tp,
+                axis=np.tile([0.0, 0.0, 1.0], (n, 1)), mass=self.mass,
+                com=np.einsum("nji,nj->ni", Q, self.com),
+                inertia_com=np.einsum("nki,nkl,nlj->nij", Q, self.inertia_com, Q),
+                gravity=self.gravity, joint_names=self.joint_names)
+            out.__dict__["_z_aligned"] = out
+        self.__dict__["_z_aligned"] = out
+        return out
 
     # ------------------------------------------------------------------ #
     @classmethod
@@ -361,6 +417,15 @@ def _joint_rotations(placement_rotation, axis, q, work):
         z = axis[i, 2]
         c = np.cos(q[i])
         s = np.sin(q[i])
+        if x == 0.0 and y == 0.0 and z == 1.0:
+            # z axis (every joint of kernel_args()): R = P Rz(q) mixes two columns only
+            for r in range(3):
+                p0 = placement_rotation[i, r, 0]
+                p1 = placement_rotation[i, r, 1]
+                work[i, 3 * r + 0] = p0 * c + p1 * s
+                work[i, 3 * r + 1] = p1 * c - p0 * s
+                work[i, 3 * r + 2] = placement_rotation[i, r, 2]
+            continue
         v = 1.0 - c
         e00 = c + v * x * x
         e01 = v * x * y - s * z
@@ -680,14 +745,16 @@ def _rot_sym(r00, r01, r02, r10, r11, r12, r20, r21, r22, s00, s01, s02, s11, s1
 
 
 @numba.njit(cache=True)
-def _aba_core(parent, placement_translation, axis, mass, com, inertia_com, gravity,
+def _aba_core(parent, placement_translation, mass, com, inertia_com, gravity,
               work, armature, qd, tau, out):
     """Articulated-Body Algorithm; out <- (M + diag(armature))^-1 (tau - C qd - g).
 
-    Spatial vectors are (linear, angular) about the origin of the joint frame, the
-    base acceleration is -gravity (as pinocchio). Requires work[:, 0:9] to hold the
-    joint rotations for q. ``tau`` may alias ``out``. Returns False (``out``
-    undefined) if a pivot ``D_i`` is not positive.
+    For z-aligned chains (:meth:`ChainParameters.z_aligned`): every joint turns about
+    the z axis of its frame, so the motion subspace is ``S = e_6`` and ``U = IA S`` is a
+    column of ``IA``. Spatial vectors are (linear, angular) about the origin of the
+    joint frame, the base acceleration is -gravity (as pinocchio). Requires
+    work[:, 0:9] to hold the joint rotations for q. ``tau`` may alias ``out``. Returns
+    False (``out`` undefined) if a pivot ``D_i`` is not positive.
     """
     n = parent.shape[0]
     o = _A_I
@@ -721,32 +788,26 @@ def _aba_core(parent, placement_translation, axis, mass, com, inertia_com, gravi
             ux = work[p, _A_V] + (wpy * tz - wpz * ty)
             uy = work[p, _A_V + 1] + (wpz * tx - wpx * tz)
             uz = work[p, _A_V + 2] + (wpx * ty - wpy * tx)
-        sx = axis[i, 0]
-        sy = axis[i, 1]
-        sz = axis[i, 2]
         qdi = qd[i]
         vx = r00 * ux + r10 * uy + r20 * uz
         vy = r01 * ux + r11 * uy + r21 * uz
         vz = r02 * ux + r12 * uy + r22 * uz
-        jx = sx * qdi
-        jy = sy * qdi
-        jz = sz * qdi
-        wx = r00 * wpx + r10 * wpy + r20 * wpz + jx
-        wy = r01 * wpx + r11 * wpy + r21 * wpz + jy
-        wz = r02 * wpx + r12 * wpy + r22 * wpz + jz
+        wx = r00 * wpx + r10 * wpy + r20 * wpz
+        wy = r01 * wpx + r11 * wpy + r21 * wpz
+        wz = r02 * wpx + r12 * wpy + r22 * wpz + qdi
         work[i, _A_V] = vx
         work[i, _A_V + 1] = vy
         work[i, _A_V + 2] = vz
         work[i, _A_V + 3] = wx
         work[i, _A_V + 4] = wy
         work[i, _A_V + 5] = wz
-        # c = v x (S qd) = [v x j; w x j]
-        work[i, _A_C] = vy * jz - vz * jy
-        work[i, _A_C + 1] = vz * jx - vx * jz
-        work[i, _A_C + 2] = vx * jy - vy * jx
-        work[i, _A_C + 3] = wy * jz - wz * jy
-        work[i, _A_C + 4] = wz * jx - wx * jz
-        work[i, _A_C + 5] = wx * jy - wy * jx
+        # c = v x (S qd) = [v x j; w x j] with j = (0, 0, qd)
+        work[i, _A_C] = vy * qdi
+        work[i, _A_C + 1] = -vx * qdi
+        work[i, _A_C + 2] = 0.0
+        work[i, _A_C + 3] = wy * qdi
+        work[i, _A_C + 4] = -wx * qdi
+        work[i, _A_C + 5] = 0.0
         # body spatial inertia about the frame origin: A = m 1, B = -m [c], C = I_O
         m = mass[i]
         cx = com[i, 0]
@@ -798,9 +859,6 @@ def _aba_core(parent, placement_translation, axis, mass, com, inertia_com, gravi
         work[i, _A_P + 5] = (wx * ny - wy * nx) + (vx * fy - vy * fx)
     # ---------------- pass 2: articulated inertias, backward ----------------
     for i in range(n - 1, -1, -1):
-        sx = axis[i, 0]
-        sy = axis[i, 1]
-        sz = axis[i, 2]
         a00 = work[i, o]
         a01 = work[i, o + 1]
         a02 = work[i, o + 2]
@@ -822,17 +880,17 @@ def _aba_core(parent, placement_translation, axis, mass, com, inertia_com, gravi
         c11 = work[i, o + 18]
         c12 = work[i, o + 19]
         c22 = work[i, o + 20]
-        # U = IA S = [B s; C s]
-        u0 = b00 * sx + b01 * sy + b02 * sz
-        u1 = b10 * sx + b11 * sy + b12 * sz
-        u2 = b20 * sx + b21 * sy + b22 * sz
-        u3 = c00 * sx + c01 * sy + c02 * sz
-        u4 = c01 * sx + c11 * sy + c12 * sz
-        u5 = c02 * sx + c12 * sy + c22 * sz
-        D = sx * u3 + sy * u4 + sz * u5 + armature[i]
+        # U = IA S = [B e_z; C e_z], D = S^T U + armature, u = tau - S^T pA
+        u0 = b02
+        u1 = b12
+        u2 = b22
+        u3 = c02
+        u4 = c12
+        u5 = c22
+        D = c22 + armature[i]
         if not (D > 0.0):
             return False
-        uu = tau[i] - (sx * work[i, _A_P + 3] + sy * work[i, _A_P + 4] + sz * work[i, _A_P + 5])
+        uu = tau[i] - work[i, _A_P + 5]
         work[i, _A_U] = u0
         work[i, _A_U + 1] = u1
         work[i, _A_U + 2] = u2
@@ -1030,9 +1088,9 @@ def _aba_core(parent, placement_translation, axis, mass, com, inertia_com, gravi
         work[i, _A_A] = a0
         work[i, _A_A + 1] = a1
         work[i, _A_A + 2] = a2
-        work[i, _A_A + 3] = a3 + axis[i, 0] * qdd
-        work[i, _A_A + 4] = a4 + axis[i, 1] * qdd
-        work[i, _A_A + 5] = a5 + axis[i, 2] * qdd
+        work[i, _A_A + 3] = a3
+        work[i, _A_A + 4] = a4
+        work[i, _A_A + 5] = a5 + qdd
     return True
 
 @numba.njit(cache=True)
@@ -1183,8 +1241,11 @@ def aba_kernel(parent, placement_rotation, placement_translation, axis, mass, co
     _check_vec(n, tau)
     _check_vec(n, out)
     _check_vec(n, armature)
+    for i in range(n):
+        if axis[i, 0] != 0.0 or axis[i, 1] != 0.0 or axis[i, 2] != 1.0:
+            raise ValueError("aba_kernel: every joint axis must be e_z; pass ChainParameters.kernel_args()")
     _joint_rotations(placement_rotation, axis, q, work)
-    if not _aba_core(parent, placement_translation, axis, mass, com, inertia_com, gravity,
+    if not _aba_core(parent, placement_translation, mass, com, inertia_com, gravity,
                      work, armature, qd, tau, out):
         raise ValueError("aba_kernel: M(q) + diag(armature) is not positive definite")
 

@@ -324,7 +324,7 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
     drive = analyze_drive_loops(design, study.plant(), hold_pose(study, float(runs["continuous"].t[-1])),
                                 velocity=study.simulation_options().velocity)
     claims = tuple(evaluate_claims(study, design, runs, drive))
-    _stage(progress, "figures and report", 0.8)
+    _stage(progress, "figures and report", 0.9)
     t0 = time.perf_counter()
     with atomic_directory(out_dir) as tmp:
         files = []
