@@ -701,7 +701,11 @@ def check_limits(trajectory: Trajectory, joint_limits, t=None, *, until: float |
             raise ValueError(f"until must be a finite number >= 0 s, got {until!r}")
         grid = np.linspace(0.0, span, max(2001, int(min(span, 1e4) * 1000) + 1))
         if piecewise:
-            exact = _pp_candidate_times(trajectory.breaks, trajectory.coefs, span)
+            # the trajectory is immutable: keep its candidate times per interval for the next check
+            memo = trajectory.__dict__.setdefault("_limit_check_times", {})
+            exact = memo.get(span)
+            if exact is None:
+                exact = memo[span] = _pp_candidate_times(trajectory.breaks, trajectory.coefs, span)
             q = _pp_evaluate(trajectory.breaks, trajectory.coefs, exact, positions_only=True)
             if not np.any((q < lim[None, :, 0]) | (q > lim[None, :, 1])):
                 return
