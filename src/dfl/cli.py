@@ -11,8 +11,6 @@ import argparse
 import sys
 import time
 
-import numpy as np
-
 __all__ = ["main", "build_parser"]
 
 

@@ -17,6 +17,11 @@ Argument bundles (tuples of arrays, built by the engine)
     The same 9 chain entries of the controller's model, then its ``Jr``, ``Dm``, ``gain``.
 ``T`` (trajectory, 7 entries, continuous runs only)
     :meth:`dfl.simulate.trajectories.Trajectory.kernel_spec`.
+``law`` (the integrator's right-hand side)
+    ``None`` in the digital loop (the plant under the held voltage; numba removes the
+    law's branch at compile time, so the stages' right-hand side is small and inlined),
+    ``(C, T, Kp, Kd, Vmax, sat_on)`` in the continuous loop. Likewise ``IF = None`` (the
+    continuous loop) leaves the exponential integrator's code out.
 ``S`` (scratch, 15 entries)
     ``M`` (n, n) then ten (n,) vectors (at every sample instant of the digital loop
     :func:`_plant_factor` puts the diagonal of ``D(q_k)`` in ``S[10]``, ``c + g`` in
@@ -71,8 +76,6 @@ __all__ = [
     "STATUS_NOT_PD",
     "STATUS_MAX_STEPS",
     "STATUS_TEXT",
-    "MODE_HELD_VOLTAGE",
-    "MODE_CONTINUOUS_LAW",
     "digital_run",
     "continuous_run",
     "plant_acceleration",
@@ -98,8 +101,6 @@ STATUS_TEXT = {
     STATUS_MAX_STEPS: "too many integrator steps in one interval",
 }
 
-MODE_HELD_VOLTAGE = 0
-MODE_CONTINUOUS_LAW = 1
 
 _MAX_STEPS_PER_INTERVAL = 200000
 #: Joint motion (rad) after which the digital loop rebuilds the exponential integrator's L.
