@@ -59,9 +59,6 @@ from .kernels import (
     _NST,
     _SAFETY,
     _accepted_factor,
-    _chol_apply,
-    _phis,
-    _plant_factor,
     _rejected_factor,
     STATUS_MAX_STEPS,
     STATUS_NONFINITE,
@@ -93,15 +90,9 @@ def electric_bundle(motors, inertia_diagonal) -> tuple:
 
 
 def electric_scratch(n: int) -> tuple:
-    """Work arrays of :func:`integrate_held_electric` for ``n`` joints.
-
-    ``(K, W, f, tau, lam, a, tr, qdd0, G, Dk, b, d, ys)``: ``G`` (n, n) the frozen mechanical
-    response of the current transient (see :func:`_mech_transient`), ``Dk`` (n, n), ``b``, ``d``
-    (n,) the factorization of ``D(q)`` at the interval's start, ``ys`` (3n,) the true stage state.
-    """
+    """Work arrays of :func:`integrate_held_electric` for ``n`` joints."""
     return (np.zeros((_NST + 1, 3 * n)), np.zeros((6, 3 * n)), np.zeros(3 * n), np.zeros(n), np.zeros(n),
-            np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n), np.zeros(n),
-            np.zeros(3 * n))
+            np.zeros(n), np.zeros(n), np.zeros(n))
 
 
 @numba.njit(cache=True)
@@ -159,65 +150,16 @@ def _transient(a, lam, t, tr):
 
 
 @numba.njit(cache=True)
-def _mech_transient(G, a, lam, t, xr, ys, tr, g):
-    """True stage state ``ys`` from the RK variables ``xr`` at local time ``t``; ``g`` <- the
-    transient's contribution to the derivative of ``(q, qd)`` (2n,).
-
-    The current transient ``a_j exp(lam_j t)`` (``tr`` <- it) drives the mechanics, with
-    ``D(q)`` frozen at the interval's start, by ``qdd = G exp(lam t)``, ``G = D(q_0)^-1
-    diag(km/r a)``; its exact response ``qd = G psi1(t)``, ``q = G psi2(t)`` (``psi1 =
-    (exp(lam t) - 1)/lam``, ``psi2 = (exp(lam t) - 1 - lam t)/lam^2``) is added to the RK
-    variables, which then carry only the slow motion and the small rest of the fast torque
-    (``(D(q)^-1 - D(q_0)^-1) km/r a exp(lam t)``). ``g = (G psi1, G exp(lam t))``.
-    """
-    n = a.shape[0]
-    e1 = g[:n]      # scratch: psi1 per joint, then the q-derivative
-    for i in range(3 * n):
-        ys[i] = xr[i]
-    for j in range(n):
-        if a[j] != 0.0:
-            e, p1, p2 = _phis(lam[j], t)
-            tr[j] = a[j] * e
-            for i in range(n):
-                gij = G[i, j]
-                ys[i] += gij * p2
-                ys[n + i] += gij * p1
-        else:
-            tr[j] = 0.0
-    for i in range(n):
-        e1[i] = ys[n + i] - xr[n + i]
-        g[n + i] = 0.0
-    for j in range(n):
-        if a[j] != 0.0:
-            e = tr[j] / a[j]
-            for i in range(n):
-                g[n + i] += G[i, j] * e
-
-
-@numba.njit(cache=True)
-def _stage_rhs(ytmp, tl, P, E, V, a, lam, tr, G, ys, g, tau, out):
-    """Derivative of the RK variables at local time ``tl``: the plant's at the true state minus
-    the exactly integrated transients' (current: in :func:`rhs_electric`; mechanics: ``g``)."""
-    n = a.shape[0]
-    _mech_transient(G, a, lam, tl, ytmp, ys, tr, g)
-    ok = rhs_electric(ys, P, E, V, tr, tau, out)
-    for i in range(2 * n):
-        out[i] -= g[i]
-    return ok
-
-
-@numba.njit(cache=True)
-def _step(x, f, t, h, P, E, V, a, lam, tr, G, ys, rtol, atol, K, W, tau, ok_out):
+def _step(x, f, t, h, P, E, V, a, lam, tr, rtol, atol, K, W, tau, ok_out):
     """One DOP853 step of size h from x (derivative f) at local time t; returns the error norm.
 
-    ``W`` rows: 0 stage state, 1 new state, 2 f at the new state, 3 scratch,
+    ``W`` rows: 0 stage state, 1 new state, 2 f at the new state, 3 unused,
     4 5th-order error, 5 3rd-order error. ``ok_out[0]`` <- 0 if D(q) stopped being PD.
     """
     n3 = x.shape[0]
     ytmp = W[0]
     xnew = W[1]
     fnew = W[2]
-    g = W[3]
     e5 = W[4]
     e3 = W[5]
     ok = True
@@ -231,7 +173,8 @@ def _step(x, f, t, h, P, E, V, a, lam, tr, G, ys, rtol, atol, K, W, tau, ok_out)
                 if c != 0.0:
                     acc += c * K[j, i]
             ytmp[i] = x[i] + h * acc
-        if not _stage_rhs(ytmp, t + _C[s] * h, P, E, V, a, lam, tr, G, ys, g, tau, K[s]):
+        _transient(a, lam, t + _C[s] * h, tr)
+        if not rhs_electric(ytmp, P, E, V, tr, tau, K[s]):
             ok = False
     for i in range(n3):
         acc = 0.0
@@ -248,7 +191,8 @@ def _step(x, f, t, h, P, E, V, a, lam, tr, G, ys, rtol, atol, K, W, tau, ok_out)
         if not np.isfinite(xnew[i]):
             ok_out[0] = 1 if ok else 0
             return np.inf
-    if not _stage_rhs(xnew, t + h, P, E, V, a, lam, tr, G, ys, g, tau, fnew):
+    _transient(a, lam, t + h, tr)
+    if not rhs_electric(xnew, P, E, V, tr, tau, fnew):
         ok = False
     ok_out[0] = 1 if ok else 0
     err5 = 0.0
@@ -296,14 +240,11 @@ def integrate_held_electric(x, V, t0, span, P, E, exact_transient, rtol, atol, q
     ``finfo[0]`` the time on failure); ``Wk[7]`` holds the accelerations at ``t0`` and
     ``Wk[2][n:2n]`` those at the end.
     """
-    K, W, f, tau, lam, a, tr, qdd0, G, Dk, bk, dk, ys = Wk
+    K, W, f, tau, lam, a, tr, qdd0 = Wk
     n3 = x.shape[0]
     n = n3 // 3
-    Lh, R, kbr, kmr = E[0], E[1], E[2], E[3]
+    Lh, R, kbr = E[0], E[1], E[2]
     tmin = 1e300
-    for i in range(n):
-        for j in range(n):
-            G[i, j] = 0.0
     for j in range(n):
         a[j] = 0.0
         tr[j] = 0.0
@@ -322,54 +263,12 @@ def integrate_held_electric(x, V, t0, span, P, E, exact_transient, rtol, atol, q
     for j in range(n):
         qdd0[j] = f[n + j]
     if exact_transient:
-        # D(q0) factored: the transient's torque km/r a exp(lam t) moves the joints by G psi(t),
-        # G = D(q0)^-1 diag(km/r a) (see _mech_transient)
-        for i in range(n):
-            ys[i] = x[i]
-            ys[n + i] = x[n + i]
-        if not _plant_factor(P, ys[:n], ys[n:2 * n], Dk, bk, dk):
-            info[0] = STATUS_NOT_PD
-            info[1] = -1
-            finfo[0] = t0
-            return STATUS_NOT_PD
-        # the jump from the quasi-static current, a0 = i - (V - kb' qd)/R, and the acceleration
-        # F0 = qdd - D^-1 km' a0 the plant would have at the quasi-static current
-        for j in range(n):
-            a[j] = x[2 * n + j] - (V[j] - kbr[j] * x[n + j]) / R[j] if Lh[j] > 0.0 else 0.0
-            tau[j] = kmr[j] * a[j]
-        _chol_apply(Dk, tau)
-        for i in range(n):
-            bk[i] = f[n + i] - tau[i]
-        # the slow manifold to first order in L/R: e* = (L/R) (kb'/R) (F0 + D^-1 km' e*) (fixed point,
-        # contraction factor (L/R) kb' km' / (R D) < 1); the transient is the jump from it, a = a0 - e*
-        for j in range(n):
-            dk[j] = 0.0
-        for it in range(50):
-            for j in range(n):
-                tau[j] = kmr[j] * dk[j]
-            _chol_apply(Dk, tau)
-            change = 0.0
-            for j in range(n):
-                enew = (Lh[j] / R[j]) * (kbr[j] / R[j]) * (bk[j] + tau[j]) if Lh[j] > 0.0 else 0.0
-                change = max(change, abs(enew - dk[j]))
-                dk[j] = enew
-            if change <= 1e-15 * (1.0 + np.abs(dk).max()):
-                break
         for j in range(n):
             if Lh[j] > 0.0:
-                a[j] -= dk[j]
+                a[j] = x[2 * n + j] - (V[j] - kbr[j] * x[n + j]) / R[j]
                 x[2 * n + j] -= a[j]
                 # the slot's derivative: that of i minus the transient's, lam a
                 f[2 * n + j] -= lam[j] * a[j]
-        for j in range(n):
-            if a[j] != 0.0:
-                for i in range(n):
-                    tau[i] = 0.0
-                tau[j] = kmr[j] * a[j]
-                _chol_apply(Dk, tau)
-                for i in range(n):
-                    G[i, j] = tau[i]
-                    f[n + i] -= tau[i]
     if span <= 0.0:
         for j in range(n):
             x[2 * n + j] += a[j]
@@ -395,7 +294,7 @@ def integrate_held_electric(x, V, t0, span, P, E, exact_transient, rtol, atol, q
                 info[1] = -1
                 finfo[0] = t0 + tloc
                 return STATUS_STEP_UNDERFLOW
-            err = _step(x, f, tloc, h_try, P, E, V, a, lam, tr, G, ys, rtol, atol, K, W, tau, okv)
+            err = _step(x, f, tloc, h_try, P, E, V, a, lam, tr, rtol, atol, K, W, tau, okv)
             stats[0] += _NST
             if okv[0] == 0:
                 info[0] = STATUS_NOT_PD
@@ -441,12 +340,7 @@ def integrate_held_electric(x, V, t0, span, P, E, exact_transient, rtol, atol, q
             finfo[0] = t0 + tloc
             return STATUS_MAX_STEPS
     hstate[0] = h
-    # back to the true state and derivative: add the transients at the end of the span
-    g = W[3]
-    _mech_transient(G, a, lam, span, x, ys, tr, g)
-    for i in range(2 * n):
-        x[i] = ys[i]
-        fnew[i] += g[i]
+    _transient(a, lam, span, tr)
     for j in range(n):
         x[2 * n + j] += tr[j]
     return STATUS_OK
@@ -597,7 +491,7 @@ def continuous_run_electric(t_out, P, E, C, Tr, Kp, Kd, Vmax, sat_on, rtol, atol
     transient split); output at ``t_out``. Returns the status; on failure
     ``info = [status, joint, -, n_output_done]``, ``finfo[0]`` the time.
     """
-    K, W, f, tau, lam, a, tr, qdd0 = Wk[:8]
+    K, W, f, tau, lam, a, tr, qdd0 = Wk
     n3 = x.shape[0]
     n = n3 // 3
     Lh, R, kbr = E[0], E[1], E[2]
