@@ -41,10 +41,16 @@ def test_closed_form_matches_control_lqr(lq1, lq2, zero_q2, lrho):
     q2 = 0.0 if zero_q2 else 10.0**lq2
     g = lqr_gains(q1, rho, n_joints=1, q2=q2)
     kp, kd = lqr_double_integrator_closed_form(q1, q2, rho)
-    # The Riccati solver is backward stable; over these weight ranges its relative
+    # lqr_gains is the closed form; python-control's Schur-method Riccati solver is the
+    # independent computation. It is backward stable; over these weight ranges its relative
     # error stays below ~1e-11 (checked), so 1e-10 catches any formula slip.
-    np.testing.assert_allclose(g.Kp, kp, rtol=1e-10)
-    np.testing.assert_allclose(g.Kd, kd, rtol=1e-10)
+    K, _, _ = control.lqr(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]), np.diag([q1, q2]),
+                          np.array([[rho]]))
+    K = np.asarray(K, dtype=float).ravel()
+    np.testing.assert_allclose(g.Kp, K[0], rtol=1e-10)
+    np.testing.assert_allclose(g.Kd, K[1], rtol=1e-10)
+    np.testing.assert_array_equal(g.Kp, kp)
+    np.testing.assert_array_equal(g.Kd, kd)
 
 
 def test_lqr_closed_loop_is_the_pd_error_dynamics():

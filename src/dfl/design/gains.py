@@ -213,9 +213,14 @@ def lqr_double_integrator_closed_form(q1, q2, rho) -> tuple[np.ndarray, np.ndarr
 
 
 def lqr_gains(q1=PAPER_Q1, rho=PAPER_RHO, n_joints: int = 6, q2=PAPER_Q2) -> OuterLoopGains:
-    """LQR outer-loop gains, one double integrator per joint (``control.lqr``).
+    """LQR outer-loop gains, one double integrator per joint.
 
-    Minimizes ``int (q1 e^2 + q2 e'^2 + rho v^2) dt`` for each joint.
+    Minimizes ``int (q1 e^2 + q2 e'^2 + rho v^2) dt`` for each joint. The
+    algebraic Riccati equation of the double integrator has the closed-form
+    solution of :func:`lqr_double_integrator_closed_form`, which is used here: it
+    is exact to rounding, costs microseconds and needs neither python-control nor
+    scipy (so that ``dfl validate`` starts fast). The tests check it against
+    ``control.lqr`` (a Schur-method Riccati solver) over a range of weights.
 
     Parameters
     ----------
@@ -245,32 +250,19 @@ def lqr_gains(q1=PAPER_Q1, rho=PAPER_RHO, n_joints: int = 6, q2=PAPER_Q2) -> Out
     ValueError
         If a weight is out of range or has the wrong shape.
     """
-    import control
-
     n = _check_n_joints(n_joints)
     q1a = _per_joint("q1", q1, n, lower=0.0, strict=True,
                      hint="Q = diag(q1, q2) must be positive semidefinite and q1 > 0 for a stabilizing design")
     q2a = _per_joint("q2", q2, n, lower=0.0, strict=False, hint="Q = diag(q1, q2) must be positive semidefinite")
     rhoa = _per_joint("rho", rho, n, lower=0.0, strict=True, hint="R = rho must be positive definite")
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        kp0, kd0 = lqr_double_integrator_closed_form(q1a, q2a, rhoa)
+        kp, kd = lqr_double_integrator_closed_form(q1a, q2a, rhoa)
     for i in range(n):
-        if not (np.isfinite(kp0[i]) and kp0[i] <= MAX_KP and np.isfinite(kd0[i]) and kd0[i] <= MAX_KD):
+        if not (np.isfinite(kp[i]) and kp[i] <= MAX_KP and np.isfinite(kd[i]) and kd[i] <= MAX_KD):
             raise ValueError(f"q1 = {q1a[i]:g}, q2 = {q2a[i]:g}, rho = {rhoa[i]:g} give Kp = sqrt(q1/rho) = "
-                             f"{kp0[i]:.3g} 1/s^2 and Kd = {kd0[i]:.3g} 1/s; the gains must be at most "
+                             f"{kp[i]:.3g} 1/s^2 and Kd = {kd[i]:.3g} 1/s; the gains must be at most "
                              f"Kp = {MAX_KP:g} 1/s^2 and Kd = {MAX_KD:g} 1/s ({_WHY_KP}): "
                              "lower q1 (or q2) or raise rho")
-    A, B = double_integrator()
-    kp = np.empty(n)
-    kd = np.empty(n)
-    cache: dict[tuple[float, float, float], tuple[float, float]] = {}
-    for i in range(n):
-        key = (q1a[i], q2a[i], rhoa[i])
-        if key not in cache:
-            K, _, _ = control.lqr(A, B, np.diag([q1a[i], q2a[i]]), np.array([[rhoa[i]]]))
-            K = np.asarray(K, dtype=float).ravel()
-            cache[key] = (float(K[0]), float(K[1]))
-        kp[i], kd[i] = cache[key]
     return OuterLoopGains(kp, kd)
 
 
