@@ -54,6 +54,7 @@ __all__ = [
     "DEFAULT_DERIVATIVE_FILTER_N",
     "DiscreteController",
     "discretize_pd",
+    "check_prewarp",
 ]
 
 #: Registry: method name -> one-line description (for the CLI and reports).
@@ -70,6 +71,46 @@ DISCRETIZATION_METHODS = MappingProxyType(
 DEFAULT_PREWARP_RAD_S = 20.0
 #: Default derivative-filter ratio N in tau = (Kd/Kp)/N.
 DEFAULT_DERIVATIVE_FILTER_N = 10.0
+
+#: What :func:`check_prewarp` says when it refuses, by default (the words of :func:`discretize_pd`).
+PREWARP_MESSAGE = ("prewarp must be a finite frequency with 0 < prewarp * Ts < pi, i.e. 0 < prewarp < "
+                   "pi/Ts = {limit:.6g} rad/s for Ts = {Ts:g} s, got prewarp = {w!r} rad/s")
+
+
+def check_prewarp(prewarp, Ts: float, message: str = PREWARP_MESSAGE) -> float:
+    """The rule of prewarped Tustin: ``0 < prewarp * Ts < pi`` (``tan(prewarp Ts / 2)`` finite and > 0).
+
+    The one definition of the rule; the design spec, the pipeline, :func:`discretize_pd`
+    and the study validation all call it, each naming the values its own way.
+
+    Parameters
+    ----------
+    prewarp : float
+        Prewarping frequency ``w`` [rad/s].
+    Ts : float
+        Sampling period [s], finite, > 0 (checked by the caller).
+    message : str
+        Format of the refusal, with the fields ``w`` (the value given), ``Ts``,
+        ``limit`` (``pi/Ts``, rad/s) and ``product`` (``w Ts``).
+
+    Returns
+    -------
+    float
+        ``prewarp`` as a float.
+
+    Raises
+    ------
+    ValueError
+        ``prewarp`` not a finite number with ``0 < prewarp * Ts < pi`` (``pi`` itself
+        refused: ``tan(pi/2)`` is infinite).
+    """
+    try:
+        wf = float(prewarp)
+    except (TypeError, ValueError):
+        wf = float("nan")
+    if isinstance(prewarp, bool) or not np.isfinite(wf) or wf <= 0 or wf * Ts >= np.pi:
+        raise ValueError(message.format(w=prewarp, Ts=Ts, limit=np.pi / Ts, product=wf * Ts))
+    return wf
 
 
 @dataclass(frozen=True, eq=False)
@@ -231,17 +272,7 @@ def discretize_pd(
     if method == "tustin":
         num, den = _tustin_pd(kp, kd, 2.0 / ts)
     elif method == "prewarp":
-        w = DEFAULT_PREWARP_RAD_S if prewarp is None else prewarp
-        limit = np.pi / ts
-        try:
-            wf = float(w)
-        except (TypeError, ValueError):
-            wf = float("nan")
-        if isinstance(w, bool) or not np.isfinite(wf) or wf <= 0 or wf * ts >= np.pi:
-            raise ValueError(
-                f"prewarp must be a finite frequency with 0 < prewarp * Ts < pi, i.e. 0 < prewarp < "
-                f"pi/Ts = {limit:.6g} rad/s for Ts = {ts:g} s, got prewarp = {w!r} rad/s"
-            )
+        wf = check_prewarp(DEFAULT_PREWARP_RAD_S if prewarp is None else prewarp, ts)
         c = wf / np.tan(wf * ts / 2.0)
         num, den = _tustin_pd(kp, kd, c)
         params["prewarp_rad_s"] = wf

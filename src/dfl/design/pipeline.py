@@ -17,7 +17,7 @@ from numbers import Integral
 
 import numpy as np
 
-from .discretize import DEFAULT_PREWARP_RAD_S, DISCRETIZATION_METHODS, discretize_pd
+from .discretize import DEFAULT_PREWARP_RAD_S, DISCRETIZATION_METHODS, check_prewarp, discretize_pd
 from .frequency import bandwidth as _bandwidth
 from .gains import (PAPER_Q1, PAPER_Q2, PAPER_RHO, OuterLoopGains, _check_n_joints, gains_direct,
                     gains_from_natural_frequency, lqr_gains)
@@ -27,6 +27,9 @@ from .stability import JuryResult, LoopAnalysis, analyze_loop
 __all__ = ["DesignSpec", "DesignResult", "run_design", "format_design_report", "format_poly", "format_tf"]
 
 DEFAULT_METHODS = ("tustin", "prewarp", "backward", "filtered_tustin")
+#: The words of the spec when the prewarp rule (:func:`~dfl.design.discretize.check_prewarp`) fails.
+_PREWARP_MESSAGE = ("prewarp_rad_s must satisfy prewarp_rad_s * Ts < pi for every analysed Ts: "
+                    "{w:g} rad/s x {Ts:g} s >= pi (limit {limit:.6g} rad/s)")
 
 
 def _tuple(name, value):
@@ -144,11 +147,7 @@ class DesignSpec:
             raise ValueError(f"prewarp_rad_s must be a finite frequency > 0 rad/s, got {w!r}")
         if "prewarp" in methods:
             for ts in ((self.Ts,) if self.Ts is not None else ()) + tuple(cts):
-                if w * ts >= np.pi:
-                    raise ValueError(
-                        f"prewarp_rad_s must satisfy prewarp_rad_s * Ts < pi for every analysed Ts: "
-                        f"{w:g} rad/s x {ts:g} s >= pi (limit {np.pi / ts:.6g} rad/s)"
-                    )
+                check_prewarp(w, ts, _PREWARP_MESSAGE)
         if self.derivative_filter_tau_s is not None:
             t = self.derivative_filter_tau_s
             if isinstance(t, bool) or not isinstance(t, (int, float, np.floating, np.integer)) or not (
@@ -425,13 +424,8 @@ def run_design(spec: DesignSpec | None = None) -> DesignResult:
     gains = spec.gains()
     wb = _bandwidth(gains, spec.bandwidth_dbdrop)
     sampling = choose_sampling(wb, spec.factor_range, spec.Ts)
-    if "prewarp" in spec.methods:
-        for ts in (sampling.Ts_s, *spec.compare_Ts):
-            if spec.prewarp_rad_s * ts >= np.pi:
-                raise ValueError(
-                    f"prewarp_rad_s must satisfy prewarp_rad_s * Ts < pi for every analysed Ts: "
-                    f"{spec.prewarp_rad_s:g} rad/s x {ts:g} s >= pi (limit {np.pi / ts:.6g} rad/s)"
-                )
+    if "prewarp" in spec.methods and spec.Ts is None:  # the period just chosen (a given one: checked by the spec)
+        check_prewarp(spec.prewarp_rad_s, sampling.Ts_s, _PREWARP_MESSAGE)
     groups = _joint_groups(gains)
     reps = [g[0] for g in groups]
     controllers = _controllers(spec, gains, sampling.Ts_s)
