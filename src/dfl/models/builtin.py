@@ -1,17 +1,22 @@
-"""Built-in robots, read from the study files shipped in ``dfl/data``.
+"""Built-in robots, read as plain data from the study files shipped in ``dfl/data``.
 
-The rigid body of every built-in robot is plain data the model layer reads
-itself (:func:`builtin_arm`: the ``[robot]`` table of ``dfl/data/<name>.toml``,
-a DH table or a URDF of the ``example-robot-data`` package with its joint
-selection); the complete plant (motors too) goes through the study layer.
+A built-in robot is the ``[robot]`` and ``[motors]`` tables of ``dfl/data/<name>.toml``
+(a DH table or a URDF of the ``example-robot-data`` package with its joint selection,
+and the motor table). The model layer reads them itself (:func:`builtin_arm`,
+:func:`puma560`), without the study layer; the study layer builds its objects with the
+same two readers (:func:`arm_from_table`, :func:`dfl.models.motors.motors_from_table`),
+so the mapping from the file's tables to the library objects is written once.
 """
 
 from __future__ import annotations
 
 import tomllib
 from importlib import resources
+from pathlib import Path
 
-__all__ = ["puma560", "builtin_arm", "builtin_names"]
+from .motors import COULOMB_VELOCITY_BAND_RAD_S, motors_from_table
+
+__all__ = ["puma560", "builtin_arm", "builtin_names", "arm_from_table", "builtin_plant"]
 
 
 def builtin_names() -> tuple[str, ...]:
@@ -24,6 +29,52 @@ def builtin_names() -> tuple[str, ...]:
                 entry.read_text()):
             names.append(entry.name[:-5])
     return tuple(sorted(names))
+
+
+def _builtin_tables(name: str) -> dict:
+    if name not in builtin_names():
+        raise ValueError(f"unknown built-in robot {name!r}; available: {', '.join(builtin_names())}")
+    return tomllib.loads((resources.files("dfl") / "data" / f"{name}.toml").read_text())
+
+
+def arm_from_table(robot, base_dir: str | Path = ".", *, name: str | None = None):
+    """The rigid :class:`~dfl.models.arm.Arm` of a study file's ``[robot]`` table (plain data).
+
+    Parameters
+    ----------
+    robot : mapping
+        A DH table (``dh``: rows of ``a``, ``d``, ``alpha``, ``offset``, ``m``, ``com``,
+        ``I``; ``dh_convention``) or a URDF (``urdf``, ``joints``, ``locked``), with
+        optional ``gravity`` (m/s^2), ``joint_limits`` (rad) and ``name``. Absent or None
+        keys take the study defaults.
+    base_dir : str or Path
+        Folder a relative ``urdf`` path is resolved against.
+    name : str, optional
+        Name of the arm (default the table's ``name``).
+
+    Returns
+    -------
+    dfl.models.arm.Arm
+    """
+    import numpy as np
+
+    from .arm import Arm, DHJoint, LinkInertia
+
+    def get(key, default=None):
+        v = robot.get(key)
+        return default if v is None else v
+
+    gravity = get("gravity", (0.0, 0.0, -9.81))
+    label = get("name") if name is None else name
+    if get("dh") is not None:
+        rows = robot["dh"]
+        joints = [DHJoint(r["a"], r["d"], r["alpha"], r.get("offset") or 0.0) for r in rows]
+        links = [LinkInertia(r["m"], tuple(r["com"]), np.asarray(r["I"], dtype=float)) for r in rows]
+        return Arm.from_dh(joints, links, convention=get("dh_convention", "standard"), gravity=gravity,
+                           joint_limits=get("joint_limits"), name=label)
+    from .urdf import resolve_urdf_path
+    return Arm.from_urdf(resolve_urdf_path(robot["urdf"], base_dir), get("joints"), locked=get("locked"),
+                         gravity=gravity, joint_limits=get("joint_limits"), name=label)
 
 
 def builtin_arm(name: str):
@@ -45,22 +96,22 @@ def builtin_arm(name: str):
     ValueError
         Unknown name.
     """
-    import numpy as np
+    robot = _builtin_tables(name)["robot"]
+    return arm_from_table(robot, name=robot.get("name", name))
 
-    from .arm import Arm, DHJoint, LinkInertia
 
-    if name not in builtin_names():
-        raise ValueError(f"unknown built-in robot {name!r}; available: {', '.join(builtin_names())}")
-    robot = tomllib.loads((resources.files("dfl") / "data" / f"{name}.toml").read_text())["robot"]
-    gravity = robot.get("gravity", (0.0, 0.0, -9.81))
-    label = robot.get("name", name)
-    if "dh" in robot:
-        joints = [DHJoint(r["a"], r["d"], r["alpha"], r.get("offset", 0.0)) for r in robot["dh"]]
-        links = [LinkInertia(r["m"], tuple(r["com"]), np.asarray(r["I"], dtype=float)) for r in robot["dh"]]
-        return Arm.from_dh(joints, links, convention=robot.get("dh_convention", "standard"), gravity=gravity,
-                           joint_limits=robot.get("joint_limits"), name=label)
-    return Arm.from_urdf(robot["urdf"], robot.get("joints"), locked=robot.get("locked"), gravity=gravity,
-                         joint_limits=robot.get("joint_limits"), name=label)
+def builtin_plant(name: str, *, coulomb: bool | None = None):
+    """The electrically driven plant of a built-in robot: its arm and its ``[motors]`` table.
+
+    ``coulomb``: include the motors' Coulomb friction (default: the table's ``coulomb``),
+    smoothed over :data:`dfl.models.motors.COULOMB_VELOCITY_BAND_RAD_S`.
+    """
+    from .plant import Plant
+
+    arm = builtin_arm(name)
+    motors = motors_from_table(_builtin_tables(name)["motors"], arm.n, coulomb=coulomb)
+    band = COULOMB_VELOCITY_BAND_RAD_S if motors.has_coulomb else 0.0
+    return Plant(arm, motors, name=arm.name, coulomb_velocity_band=band)
 
 
 def puma560(*, coulomb: bool = False):
@@ -76,12 +127,10 @@ def puma560(*, coulomb: bool = False):
     ----------
     coulomb : bool
         Include the toolbox's motor Coulomb friction in the plant (off in the paper),
-        smoothed over ``dfl.study.COULOMB_VELOCITY_BAND_RAD_S`` (0.01 rad/s).
+        smoothed over ``dfl.models.motors.COULOMB_VELOCITY_BAND_RAD_S`` (0.01 rad/s).
 
     Returns
     -------
     dfl.models.plant.Plant
     """
-    from ..study import builtin_study_path, load_study
-
-    return load_study(builtin_study_path("puma560")).plant(coulomb=coulomb)
+    return builtin_plant("puma560", coulomb=coulomb)

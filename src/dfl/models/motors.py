@@ -26,7 +26,13 @@ import numpy as np
 
 from .._validation import as_per_joint
 
-__all__ = ["Motors"]
+__all__ = ["Motors", "motors_from_table", "COULOMB_VELOCITY_BAND_RAD_S"]
+
+#: Joint velocity (rad/s) over which a study's Coulomb friction goes from -Tc to +Tc
+#: (``tanh(qd / band)``). The discontinuous sign would make every zero crossing of the
+#: velocity a stiff stick-slip event that no explicit integrator steps through; 0.01 rad/s
+#: is 1 % of the paper's peak joint speed.
+COULOMB_VELOCITY_BAND_RAD_S = 0.01
 
 
 @dataclass(frozen=True)
@@ -212,3 +218,43 @@ class Motors:
                 continue
             out[f.name] = None if v is None else np.asarray(v).tolist()
         return out
+
+
+def motors_from_table(table, n: int, *, coulomb: bool | None = None) -> "Motors":
+    """The :class:`Motors` of a study file's ``[motors]`` table (plain data, already read).
+
+    Parameters
+    ----------
+    table : mapping
+        The keys of ``[motors]`` (docs/study-reference.md): ``Jm``, ``bm``, ``kb``, ``km``,
+        ``R``, ``V_max``, ``gear_ratio`` (``|G|``) or ``r`` (``1/|G|``), optional
+        ``coulomb_pos``/``coulomb_neg``/``coulomb``, ``encoder_counts``, ``L``, ``I_max``,
+        ``provenance``; each a number (all joints) or one per joint. Absent or None
+        keys take the study defaults.
+    n : int
+        Number of joints.
+    coulomb : bool, optional
+        Include the Coulomb friction; default the table's ``coulomb`` (false).
+
+    Returns
+    -------
+    Motors
+        Its own checks apply (:class:`ValueError` naming the parameter).
+    """
+    def get(key, default=None):
+        v = table.get(key)
+        return default if v is None else v
+
+    def per_joint(key, default=None):
+        v = get(key, default)
+        return None if v is None else np.broadcast_to(np.asarray(v, dtype=float), (n,)).copy()
+
+    ratio = get("gear_ratio")
+    r = 1.0 / per_joint("gear_ratio") if ratio is not None else per_joint("r")
+    use = bool(get("coulomb", False)) if coulomb is None else coulomb
+    return Motors(Jm=per_joint("Jm"), bm=per_joint("bm", 0.0), kb=per_joint("kb"), km=per_joint("km"),
+                  R=per_joint("R"), r=r, V_max=per_joint("V_max"),
+                  coulomb_pos=per_joint("coulomb_pos", 0.0) if use else None,
+                  coulomb_neg=per_joint("coulomb_neg", 0.0) if use else None,
+                  encoder_counts=per_joint("encoder_counts"), L=per_joint("L", 0.0), I_max=per_joint("I_max"),
+                  labels=dict(get("provenance", {})))
