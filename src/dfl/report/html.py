@@ -705,7 +705,7 @@ def sweep_context(summary: dict, directory) -> dict:
     the same text as ``report.md``.
     """
     from ..sweep.report import FIGURE_CAPTIONS, VERDICT_NOTE, cross_check_sentences, grid_rows, spec_findings
-    from ..sweep.spec import shown
+    from ..study.sweep_check import shown
 
     directory = Path(directory)
     rows = grid_rows(summary)

@@ -192,7 +192,8 @@ def start_digital_precompile(study_source):
     # the child compiles the plant's right-hand side and the digital integrator first, then the
     # rest of the digital loop, sharing the RNEA/CRBA half with this process through numba's
     # cache (dfl.simulate._precompile; a two-line handshake over its pipes)
-    code = "import sys; from dfl.simulate._precompile import digital_child_main; digital_child_main(sys.argv[1])"
+    code = ("import sys; from dfl.study import load_study; from dfl.simulate._precompile import digital_child_main; "
+            "digital_child_main(load_study(sys.argv[1]))")
     try:
         return subprocess.Popen([sys.executable, "-c", code, str(source)], stdin=subprocess.PIPE,
                                 stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)

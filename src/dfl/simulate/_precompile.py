@@ -117,11 +117,11 @@ def _wait_line(stream, expected: str, timeout: float) -> bool:
             return True
 
 
-def digital_child_main(study_file: str) -> None:
-    """The second process of a cold ``dfl reproduce`` (see the module docstring)."""
-    from ..study import load_study
+def digital_child_main(study) -> None:
+    """The second process of a cold ``dfl reproduce`` (see the module docstring).
 
-    study = load_study(study_file)
+    ``study``: the loaded :class:`dfl.study.Study` (the caller reads the file: this layer is below the study's).
+    """
     plant, model = study.simulation_plants()
     stages = compile_plant_side(plant, model)
     next(stages)

@@ -1,0 +1,117 @@
+"""The options of one simulation of a study: :class:`SimulationOptions` (plain, hashable data).
+
+Built by :meth:`dfl.study.build.Study.simulation_options` from ``[design]`` and
+``[simulation]``; its methods give the keyword arguments of the library calls.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from ..design.discretize import discretize_pd
+
+__all__ = ["SimulationOptions"]
+
+_MOTOR_SCALES = (("Jm_scale", "Jm"), ("bm_scale", "bm"), ("km_scale", "km"), ("kb_scale", "kb"), ("R_scale", "R"))
+
+
+@dataclasses.dataclass(frozen=True)
+class SimulationOptions:
+    """The options of one simulation, from ``[design]`` and ``[simulation]`` (plain, hashable data).
+
+    The methods turn them into the keyword arguments of the library calls::
+
+        ctrl = discretize_pd(gains, **opts.discretize_kwargs())
+        true = mismatched_plant(plant, **opts.mismatch_kwargs())
+        simulate_digital(true, ctrl, gains, traj, opts.duration_s, controller_plant=plant,
+                         **opts.digital_kwargs())
+        simulate_continuous(true, gains, traj, opts.duration_s, controller_plant=plant,
+                            **opts.continuous_kwargs())
+
+    :meth:`Study.simulate_digital` and :meth:`Study.simulate_continuous` do exactly that.
+
+    Attributes
+    ----------
+    duration_s : float
+        Simulated time, s.
+    Ts_s : float
+        Sampling period, s.
+    method : str
+        Discretization of the outer-loop PD (a key of ``DISCRETIZATION_METHODS``).
+    prewarp_rad_s : float or None
+        Prewarping frequency, rad/s, when ``method == "prewarp"``.
+    derivative_filter_tau_s : float or None
+        Derivative filter time constant, s, for ``method == "filtered_tustin"`` (None: default).
+    delay_samples : int
+        Computation delay, samples.
+    velocity : str
+        ``"sampled"`` or ``"backward_difference"`` (study key ``velocity_source``).
+    encoder_counts : tuple of float or None
+        Counts per motor revolution per joint when quantizing, else None.
+    saturate : bool
+        Clip the voltages at ``V_max``.
+    mass_scale : tuple of float
+        Per-link factor on the true plant's masses and inertias.
+    payload_kg : float
+        Point mass on the last link of the true plant, kg.
+    payload_com_m : tuple of float
+        Its position in the last link's frame, m.
+    motor_scale : tuple of (str, tuple of float)
+        True / nominal factors of motor constants, e.g. ``(("km", (0.9, 0.9)),)``; only
+        the factors that differ from 1.
+    coulomb : bool
+        Coulomb friction of the motors in the true plant only.
+    """
+
+    duration_s: float = 2.0
+    Ts_s: float = 0.01
+    method: str = "tustin"
+    prewarp_rad_s: float | None = None
+    derivative_filter_tau_s: float | None = None
+    delay_samples: int = 0
+    velocity: str = "sampled"
+    encoder_counts: tuple | None = None
+    saturate: bool = True
+    mass_scale: tuple = ()
+    payload_kg: float = 0.0
+    payload_com_m: tuple = (0.0, 0.0, 0.0)
+    motor_scale: tuple = ()
+    coulomb: bool = False
+
+    @property
+    def has_mismatch(self) -> bool:
+        """True if the true plant differs from the controller's model."""
+        return (any(s != 1.0 for s in self.mass_scale) or self.payload_kg != 0.0 or bool(self.motor_scale)
+                or self.coulomb)
+
+    def discretize_kwargs(self) -> dict:
+        """Keyword arguments of :func:`dfl.design.discretize.discretize_pd` after ``gains``."""
+        kw: dict[str, Any] = {"Ts": self.Ts_s, "method": self.method}
+        if self.method == "prewarp":
+            kw["prewarp"] = self.prewarp_rad_s
+        if self.method == "filtered_tustin" and self.derivative_filter_tau_s is not None:
+            kw["derivative_filter_tau"] = self.derivative_filter_tau_s
+        return kw
+
+    def controller(self, gains):
+        """The :class:`~dfl.design.discretize.DiscreteController` simulated, for ``gains``."""
+        return discretize_pd(gains, **self.discretize_kwargs())
+
+    def digital_kwargs(self) -> dict:
+        """Keyword arguments of :func:`dfl.simulate.simulate_digital` (besides ``controller_plant``)."""
+        return {"delay_samples": self.delay_samples,
+                "encoder_counts": None if self.encoder_counts is None else np.array(self.encoder_counts),
+                "velocity": self.velocity, "saturate": self.saturate}
+
+    def continuous_kwargs(self) -> dict:
+        """Keyword arguments of :func:`dfl.simulate.simulate_continuous` (besides ``controller_plant``)."""
+        return {"saturate": self.saturate}
+
+    def mismatch_kwargs(self) -> dict:
+        """Keyword arguments of :func:`dfl.simulate.mismatched_plant` (Coulomb friction aside)."""
+        return {"mass_scale": np.array(self.mass_scale) if self.mass_scale else 1.0,
+                "payload_kg": self.payload_kg, "payload_com": np.array(self.payload_com_m),
+                "motor_scale": {k: np.array(v) for k, v in self.motor_scale} or None}
