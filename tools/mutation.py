@@ -58,6 +58,7 @@ TESTS = {
     "src/dfl/models/plant.py": ["tests/models/test_plant.py"],
     "src/dfl/models/arm.py": ["tests/models/test_arm.py", "tests/models/test_planar2.py", "tests/models/test_urdf.py"],
     "src/dfl/study.py": ["tests/test_study.py", "tests/test_study_validation.py"],
+    "src/dfl/report/tables.py": ["tests/report/test_tables.py"],
 }
 
 #: ``--all``: (label, module, function regex or None).
