@@ -300,3 +300,156 @@ def test_voltage_claim_is_judged_at_the_controller_samples(study, paper_design):
                                                                "V_samples")}, "saturated_samples": sat})
     runs2 = {**good_runs(), "digital_tustin": dig2}
     assert by_id(evaluate_claims(study, paper_design, runs2))["voltages"].verdict == "does not hold"
+
+
+# ------------------------------------------------------------------------------------- numbers quoted
+def test_paper_design_claims_quote_the_numbers_recomputed(study, paper_design):
+    """The "ours" column of each design claim, its numbers recomputed here from the paper's formulas."""
+    c = by_id(evaluate_claims(study, paper_design, good_runs()))
+    kp, ts = 1000.0, 0.01
+    kd = np.sqrt(2 * kp)                     # LQR on the double integrator, q1/rho = 1e6, q2 = 0: Kd = sqrt(2 Kp)
+    assert c["gains"].ours == f"Kp = 1000 (all joints), Kd = {kd:.4f} (all joints)" == \
+        "Kp = 1000 (all joints), Kd = 44.7214 (all joints)"
+    # -3 dB point of T(s) = (Kd s + Kp)/(s^2 + Kd s + Kp): |T|^2 = g is a quadratic in x = w^2
+    g = 10 ** (-3 / 10)
+    x = max(np.roots([g, g * kd ** 2 - 2 * g * kp - kd ** 2, (g - 1) * kp ** 2]).real)
+    wb = np.sqrt(x)
+    assert c["bandwidth"].ours == f"{wb:.2f} (all joints) rad/s (-3 dB)" == "65.01 (all joints) rad/s (-3 dB)"
+    assert c["sampling_range"].ours == (f"ws = {10 * wb:.1f} to {20 * wb:.1f} rad/s, Ts = {2 * np.pi / (20 * wb):.4f} "
+                                        f"to {2 * np.pi / (10 * wb):.4f} s")
+    assert c["sampling_period"].ours.startswith("Ts = 0.01 s; ")     # out of range: the warning follows
+    assert c["sampling_period"].ours.endswith("omega_s/omega_b = 9.67 < 10")
+    assert c["sampling_period"].why == f"0.01 s lies just outside the paper's own 10x rule: ws/wb = " \
+                                       f"{2 * np.pi / ts / wb:.2f}"
+    b0, b1 = kp + 2 * kd / ts, kp - 2 * kd / ts        # Tustin: s -> (2/Ts)(z - 1)/(z + 1)
+    assert c["tustin"].ours == f"({b0:.2f} z - {-b1:.2f}) / (z + 1.00)" == "(9944.27 z - 7944.27) / (z + 1.00)"
+    # (z - 1)^2 + Ts^2/2 (b0 z + b1): the ZOH double integrator Ts^2/2 (z + 1)/(z - 1)^2 closed by D(z), (z + 1) gone
+    a1, a0 = -2 + ts ** 2 / 2 * b0, 1 + ts ** 2 / 2 * b1
+    assert c["char_poly"].ours == f"z^2 - {-a1:.4f} z + {a0:.4f} = 0 (after cancelling (z + 1))"
+    assert c["char_poly"].why == ("the unreduced loop's polynomial is "
+                                  f"z^3 - {-(a1 + 1):.4f} z^2 - {-(a0 + a1):.4f} z + {a0:.4f}")
+    re_, im_ = -a1 / 2, np.sqrt(a0 - a1 ** 2 / 4)
+    assert c["poles"].ours == f"z = {re_:.4f} +- {im_:.4f}j (|z| = {np.sqrt(a0):.4f})" == \
+        "z = 0.7514 +- 0.1954j (|z| = 0.7764)"
+    assert c["stability"].ours == ("reduced polynomial: Jury passes; unreduced loop: marginally stable (hidden mode "
+                                   "on the unit circle at z = -1)")
+
+
+def test_a_voltage_at_the_limit_is_within_it(study, paper_design):
+    # |V| = V_max exactly (40 V on the PUMA), nothing flagged saturated: "within limits", on the controller samples
+    # and on the output grid of a run without samples
+    vmax = float(np.max(study.plant().motors.V_max))
+    assert vmax == 40.0
+    at = make_run(2.0, error=0.002, V=vmax)
+    runs = {**good_runs(), "digital_tustin": at}
+    c = by_id(evaluate_claims(study, paper_design, runs))["voltages"]
+    assert c.verdict == "holds" and "(max 100%)" in c.ours
+    no_samples = SimulationResult(**{**{f: getattr(at, f) for f in ("t", "q", "qd", "qdd", "q_d", "qd_d", "qdd_d",
+                                                                    "error", "V", "u", "tau_l", "saturated", "kind",
+                                                                    "Ts", "method")}})
+    assert no_samples.V_samples is None
+    runs = {**good_runs(), "digital_tustin": no_samples}
+    assert by_id(evaluate_claims(study, paper_design, runs))["voltages"].verdict == "holds"
+    over = make_run(2.0, error=0.002, V=vmax * (1 + 1e-9))
+    runs = {**good_runs(), "digital_tustin": over}
+    assert by_id(evaluate_claims(study, paper_design, runs))["voltages"].verdict == "does not hold"
+
+
+def test_wrist_limit_is_strict_at_both_horizons(study, paper_design):
+    # a wrist torque of exactly 2 % of the arm's is not "about zero", at the paper's horizon and over the long one
+    limit = NEGLIGIBLE_FRACTION * 10.0
+    at = (10, 10, 10, limit, 0, 0)
+    runs = {**good_runs(), "digital_tustin": make_run(error=0.002, tau=at),
+            "digital_tustin_long": make_run(6.0, error=0.002, tau=at)}
+    c = by_id(evaluate_claims(study, paper_design, runs))["wrist_load_torque"]
+    assert c.verdict == "does not hold" and c.verdict_long == "does not hold" and c.stops_holding_s == 0.0
+    runs["digital_tustin"] = make_run(error=0.002)     # the paper's run is fine: the long run still fails at t = 0
+    c = by_id(evaluate_claims(study, paper_design, runs))["wrist_load_torque"]
+    assert c.verdict == "holds" and c.verdict_long == "does not hold"
+    assert f"a wrist load torque exceeds {limit:.3g} N*m from 0 s" in c.why
+
+
+def test_long_tustin_run_without_a_long_continuous_one(study, paper_design):
+    # continuous vs digital needs both long runs; with only the digital one it has no long verdict
+    runs = {**good_runs(), "digital_tustin_long": make_run(6.0, error=0.002)}
+    c = by_id(evaluate_claims(study, paper_design, runs))
+    assert c["continuous_vs_digital"].verdict_long is None and c["continuous_vs_digital"].stops_holding_s is None
+    assert c["digital_error"].verdict_long == "holds" and c["voltages"].verdict_long == "holds"
+    assert c["prewarp_error"].verdict_long is None                  # no long prewarped run either
+
+
+def test_at_the_error_scale_the_outputs_are_not_close(study, paper_design):
+    # |q_digital - q_continuous| = 0.008 rad exactly: not "less than the paper's error scale", at both horizons
+    thr = PAPER["max_error"]
+    runs = {**good_runs(), "digital_tustin": make_run(error=thr),
+            "continuous_long": make_run(6.0, kind="continuous"), "digital_tustin_long": make_run(6.0, error=thr)}
+    c = by_id(evaluate_claims(study, paper_design, runs))
+    for key in ("digital_error", "continuous_vs_digital"):
+        assert c[key].verdict == "does not hold" and c[key].verdict_long == "does not hold", key
+        assert c[key].stops_holding_s == 0.0
+
+
+def test_round_off_is_below_the_round_off_bound(study, paper_design):
+    from dfl.report.figures import ROUND_OFF_RAD
+
+    note = "the continuous loop tracks to round-off"
+    for err, exact in ((0.5 * ROUND_OFF_RAD, True), (ROUND_OFF_RAD, False)):
+        runs = {**good_runs(), "continuous": make_run(kind="continuous", error=err)}
+        claims = evaluate_claims(study, paper_design, runs)
+        assert (note in by_id(claims)["continuous_vs_digital"].why) == exact, err
+        text = format_report(study, paper_design, runs, claims, FIGURE_FILES)
+        assert ("- **Continuous loop.** With the exact model the continuous tracking error stays at "
+                f"{err:.1g} rad (round-off)" in text) == exact
+        assert (f"- **Continuous loop.** The continuous tracking error reaches {err:.3g} rad" in text) == (not exact)
+
+
+def test_voltage_chatter_finding(study, paper_design):
+    # joint 3's command alternates +-0.25 V around 1 V: an alternating part of 0.25 V (|V[k+1] - 2V[k] + V[k-1]|/4)
+    run = make_run(2.0, error=0.002)
+    V = run.V_samples.copy()
+    V[:, 2] += 0.25 * (-1.0) ** np.arange(len(V))
+    dig = SimulationResult(**{**{f: getattr(run, f) for f in ("t", "q", "qd", "qdd", "q_d", "qd_d", "qdd_d", "error",
+                                                              "u", "tau_l", "saturated", "kind", "Ts", "method",
+                                                              "t_samples", "error_samples", "saturated_samples")},
+                              "V": V, "V_applied_samples": V, "V_samples": V})
+    runs = {**good_runs(), "digital_tustin": dig}
+    head = ("- **Voltage chatter.** In the Tustin run the sample-to-sample alternating part of the motor voltage "
+            "reaches 0.25 V (joint 3); per joint [0, 0, 0.25, 0, 0, 0] V. It is the mode at z = -1, excited whenever "
+            "the error changes; ")
+    text = format_report(study, paper_design, runs, evaluate_claims(study, paper_design, runs), FIGURE_FILES)
+    assert head + "it does not decay." in text.splitlines()
+    drive = analyze_drive_loops(paper_design, study.plant(), hold_pose(study))
+    text = format_report(study, paper_design, runs, evaluate_claims(study, paper_design, runs, drive), FIGURE_FILES,
+                         drive)
+    assert head + "on the electrically driven arm it grows (see below)." in text.splitlines()
+
+
+def test_report_header_and_long_horizon_of_one_long_run(study, paper_design):
+    runs = {**good_runs(), "digital_tustin_long": make_run(6.0, error=0.002)}
+    claims = evaluate_claims(study, paper_design, runs)
+    text = format_report(study, paper_design, runs, claims, FIGURE_FILES)
+    assert ("Design: Ts = 0.01 s, compensators Tustin and prewarped Tustin (w = 20 rad/s). Simulated 2 s (the "
+            "paper's horizon) and 6 s (the long horizon).") in text
+    assert "| # | claim | paper | ours | verdict (2 s) | verdict (6 s) | note |" in text
+    assert ("- **Over the long horizon (6 s).** the Tustin run is unclassified. Every claim about simulated "
+            "behaviour that holds at the paper's horizon still holds.") in text
+    text = format_report(study, paper_design, good_runs(), evaluate_claims(study, paper_design, good_runs()),
+                         FIGURE_FILES)
+    assert "Simulated 2 s (the paper's horizon)." in text and "| verdict (2 s) | verdict (long) |" in text
+
+
+def test_report_prints_the_sensitivity_table(study, paper_design):
+    from dfl.report.sensitivity import Perturbation, SensitivityCell, SensitivityTable, format_sensitivity_table
+
+    cell = SensitivityCell("nominal", "nominal", "backward", 0, 0.002, 0.002, 0.0, 0.0, 5.0, "converged", "converged",
+                           "r", "r", None, 0.9)
+    table = SensitivityTable((cell,), (Perturbation("nominal", "nominal", {}, (0,)),), ("backward",), 2.0, 10.0,
+                             ("a finding",))
+    runs = good_runs()
+    text = format_report(study, paper_design, runs, evaluate_claims(study, paper_design, runs), FIGURE_FILES,
+                         (), table)
+    section = text.split("## Delay, quantization and model error, on every design\n\n", 1)[1]
+    assert section.startswith("Each perturbation on each designed discretization, with and without the one-sample "
+                              "computation delay, over 2 s (the paper's horizon) and 10 s: ")
+    assert "\n\n" + format_sensitivity_table(table) + "\n\n## Runs (per joint, from summary.json)" in section
+    assert "| nominal | backward | 2 mrad, 0 % sat, converged | 2 mrad, 0 % sat, converged |" in section

@@ -284,6 +284,8 @@ def _trajectory_text(study) -> str:
 def _simulated_claims(study, runs, prewarp_rad_s: float) -> list[Claim]:
     """The claims about simulated behaviour, at the paper's horizon and, when the long runs are in
     ``runs`` (``digital_tustin_long`` ...), over the long horizon with the time the claim stops holding."""
+    from .figures import ROUND_OFF_RAD
+
     cont, dig, pre = runs["continuous"], runs["digital_tustin"], runs["digital_prewarp"]
     cont_l, dig_l, pre_l = (runs.get(n) for n in ("continuous_long", "digital_tustin_long", "digital_prewarp_long"))
     T = float(cont.t[-1])
@@ -383,7 +385,7 @@ def _simulated_claims(study, runs, prewarp_rad_s: float) -> list[Claim]:
         vl, tf, ours_l, why_l = long_part(dig_l, float(np.max(d_l)) < thr, tf,
                                           f"max |q_digital - q_continuous| = {float(np.max(d_l)):.3g} rad",
                                           f"the outputs differ by more than {thr:g} rad")
-    exact = float(np.max(sc_.max_abs_error_rad)) < 1e-9
+    exact = float(np.max(sc_.max_abs_error_rad)) < ROUND_OFF_RAD
     claims.append(Claim(
         "continuous_vs_digital", "no significant difference between continuous and digital control (Sect. VII)",
         "close", f"max |q_digital - q_continuous| = {diff:.3g} rad; continuous max |e| = "
@@ -419,6 +421,7 @@ def _simulated_claims(study, runs, prewarp_rad_s: float) -> list[Claim]:
 
 def _findings(study, design, runs, drive=(), claims=(), verdicts=None) -> list[str]:
     from ..design import format_drive_loop_table
+    from .figures import ROUND_OFF_RAD
 
     out = []
     pc = design.paper_case
@@ -478,7 +481,7 @@ def _findings(study, design, runs, drive=(), claims=(), verdicts=None) -> list[s
     cont = runs["continuous"].summary()
     out.append("")
     cerr = float(np.max(cont.max_abs_error_rad))
-    if cerr < 1e-9:
+    if cerr < ROUND_OFF_RAD:
         out.append(f"- **Continuous loop.** With the exact model the continuous tracking error stays at "
                    f"{cerr:.1g} rad (round-off): feedback linearization cancels the "
                    f"dynamics exactly. Every error of the digital runs comes from sampling, hold and digitizing.")
