@@ -1,6 +1,7 @@
 """The perturbations x designs table of dfl reproduce, and its building block."""
 
 import contextlib
+import dataclasses
 import io
 import json
 
@@ -194,3 +195,142 @@ def test_forked_workers_end_even_when_the_parent_handles_sigterm():
         assert [r.label for r in rows] == ["tustin", "backward"]
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+# ----------------------------------------------------------------------------- the text, on tables built by hand
+# (no simulation: every number of the findings is written out here from the cells below)
+def _cell(p, label, m, d, err, err_long, verdict="converged", verdict_long="converged", sat=0.0, sat_long=0.0):
+    from dfl.report.sensitivity import SensitivityCell
+
+    return SensitivityCell(p, label, m, d, err, err_long, sat, sat_long, 10.0, verdict, verdict_long,
+                           f"{verdict} because", f"{verdict_long} because", None, None)
+
+
+def _built_table(nominal_delays=(0, 1)):
+    from dfl.report.sensitivity import Perturbation, SensitivityTable, sensitivity_findings
+
+    P = (Perturbation("nominal", "nominal", {}, nominal_delays), Perturbation("delay", "one-sample delay", {}, (1,)),
+         Perturbation("encoder", "encoder", {}, (0, 1)), Perturbation("coulomb", "Coulomb", {}, (0,)))
+    cells = [
+        # backward: converged at both horizons with and without the delay (the stable design)
+        _cell("nominal", "nominal", "backward", 0, 1.0e-3, 1.1e-3),
+        _cell("nominal", "nominal", "backward", 1, 1.5e-3, 1.6e-3),
+        # tustin: growing; filtered_tustin converged at 2 s only: neither is stable
+        _cell("nominal", "nominal", "tustin", 0, 2.0e-3, 5.0e-3, "growing", "saturating"),
+        _cell("nominal", "nominal", "tustin", 1, 1.2e-3, 1.3e-3),
+        _cell("nominal", "nominal", "filtered_tustin", 0, 1.1e-3, 1.2e-3, "converged", "bounded"),
+        _cell("nominal", "nominal", "filtered_tustin", 1, 1.1e-3, 1.2e-3),
+        # the delay row is compared with the nominal delay-0 cell: +2.0 and +2.1 mrad (not +1.5, +1.6)
+        _cell("delay", "one-sample delay", "backward", 1, 3.0e-3, 3.2e-3, sat=0.25),
+        _cell("delay", "one-sample delay", "tustin", 1, 9.0e-3, 9.0e-3),
+        _cell("delay", "one-sample delay", "filtered_tustin", 1, 1.0e-3, 1.0e-3),
+        # encoder: +0.4, +0.2 mrad at delay 0; at delay 1 the long run diverges (no long error)
+        _cell("encoder", "encoder", "backward", 0, 1.4e-3, 1.3e-3),
+        _cell("encoder", "encoder", "backward", 1, 1.5e-3, None, "converged", "diverged"),
+        _cell("encoder", "encoder", "tustin", 0, 8.0e-3, 9.0e-3, "growing", "growing"),
+        _cell("encoder", "encoder", "tustin", 1, 1.0e-3, 1.0e-3),
+        _cell("encoder", "encoder", "filtered_tustin", 0, 1.5e-3, 1.5e-3),
+        _cell("encoder", "encoder", "filtered_tustin", 1, 1.0e-3, 1.0e-3),
+        # Coulomb: the stable design diverges at both horizons
+        _cell("coulomb", "Coulomb", "backward", 0, None, None, "diverged", "diverged"),
+        _cell("coulomb", "Coulomb", "tustin", 0, 3.0e-3, 3.0e-3, "growing", "growing"),
+        _cell("coulomb", "Coulomb", "filtered_tustin", 0, None, None, "diverged", "diverged"),
+    ]
+    cells = [c for c in cells if c.perturbation != "nominal" or c.delay_samples in nominal_delays]
+    table = SensitivityTable(tuple(cells), P, ("backward", "tustin", "filtered_tustin"), 2.0, 10.0)
+    return dataclasses.replace(table, findings=tuple(sensitivity_findings(table)))
+
+
+def test_built_table_findings():
+    assert list(_built_table().findings) == [
+        "tustin is not stable even without a perturbation: its nominal run is growing at 2 s and saturating at 10 s; "
+        "its cells measure that instability as much as the perturbation.",
+        "filtered_tustin is not stable even without a perturbation: its nominal run is converged at 2 s and bounded "
+        "at 10 s; its cells measure that instability as much as the perturbation.",
+        "Stable designs (nominal run converged at both horizons): backward.",
+        "On the stable designs, one-sample delay adds at most 2.1 mrad to max |e| and leaves every run converged.",
+        "On the stable designs, encoder adds at most 0.4 mrad to max |e|; not converged (paper horizon / long): "
+        "backward delay 1: converged / diverged.",
+        "On the stable designs, Coulomb: every run diverged; not converged (paper horizon / long): backward delay 0: "
+        "diverged / diverged.",
+        # 8 mrad against the best stable 1.4 mrad under the encoder: 5.71 times; Coulomb has no stable error
+        "On tustin (delay 0) the same perturbations look 5.71 times worse at most ('encoder': 8 mrad, growing, "
+        "against 1.4 mrad on the stable designs): that excess is tustin's own instability, not the perturbation's.",
+        "On filtered_tustin (delay 0) the same perturbations look 1.07 times worse at most ('encoder': 1.5 mrad, "
+        "converged, against 1.4 mrad on the stable designs): that excess is filtered_tustin's own instability, not "
+        "the perturbation's.",
+        "The worst stable-design cell is backward with delay 1 under 'one-sample delay': 3 mrad over 2 s, within "
+        "the paper's 8 mrad.",
+    ]
+
+
+def test_built_table_worst_cell_at_and_beyond_the_spec():
+    from dfl.report.sensitivity import TRACKING_SPEC_RAD, sensitivity_findings
+
+    t = _built_table()
+    for err, word in ((TRACKING_SPEC_RAD, "within"), (TRACKING_SPEC_RAD * (1 + 1e-9), "beyond")):
+        cells = tuple(dataclasses.replace(c, max_abs_error_rad=err) if (c.perturbation, c.design) == ("delay",
+                                                                                                     "backward") else c
+                      for c in t.cells)
+        last = sensitivity_findings(dataclasses.replace(t, cells=cells))[-1]
+        assert last.endswith(f"over 2 s, {word} the paper's 8 mrad."), last
+
+
+def test_built_table_without_a_stable_design():
+    from dfl.report.sensitivity import sensitivity_findings
+
+    t = _built_table()
+    # backward's long nominal run only bounded: no design converged at both horizons, nothing attributed
+    cells = tuple(dataclasses.replace(c, verdict_long="bounded") if (c.perturbation, c.design, c.delay_samples)
+                  == ("nominal", "backward", 0) else c for c in t.cells)
+    f = sensitivity_findings(dataclasses.replace(t, cells=cells))
+    assert len(f) == 4 and f[0].startswith("backward is not stable even without a perturbation: its nominal run is "
+                                           "converged at 2 s and bounded at 10 s")
+    assert f[-1] == ("No design is converged in the nominal row: no effect below can be attributed to a "
+                     "perturbation alone.")
+    # a nominal row without delay 0: no design is judged either way
+    assert _built_table(nominal_delays=(1,)).findings == (f[-1],)
+
+
+def test_built_table_markdown_and_rows():
+    t = _built_table()
+    md = format_sensitivity_table(t)
+    lines = md.splitlines()
+    assert lines[:2] == ["| perturbation | design | delay 0: 2 s | delay 0: 10 s | delay 1: 2 s | delay 1: 10 s |",
+                         "|---|---|---|---|---|---|"]
+    assert len(lines) == 2 + 4 * 3 + 1 + len(t.findings)
+    assert lines[2] == ("| nominal | backward | 1 mrad, 0 % sat, converged | 1.1 mrad, 0 % sat, converged | "
+                        "1.5 mrad, 0 % sat, converged | 1.6 mrad, 0 % sat, converged |")
+    assert lines[5] == ("| one-sample delay | backward | — | — | 3 mrad, 25 % sat, converged | "
+                        "3.2 mrad, 0 % sat, converged |")
+    assert lines[8] == ("| encoder | backward | 1.4 mrad, 0 % sat, converged | 1.3 mrad, 0 % sat, converged | "
+                        "1.5 mrad, 0 % sat, converged | diverged |")
+    assert lines[11] == "| Coulomb | backward | diverged | diverged | — | — |"
+    assert lines[14] == "" and lines[15:] == [f"- {f}" for f in t.findings]
+    no_findings = format_sensitivity_table(dataclasses.replace(t, findings=()))
+    assert no_findings == "\n".join(lines[:14])
+    assert t.cell("encoder", "backward", 1).max_abs_error_long_rad is None
+    with pytest.raises(KeyError, match=r"no cell \('delay', 'backward', delay 0\)"):
+        t.cell("delay", "backward", 0)
+    rows = t.to_list()
+    assert len(rows) == len(t.cells) and rows[0]["max_abs_error_rad"] == 1.0e-3
+    inf = dataclasses.replace(t.cells[0], growth_factor_per_sample=float("inf"), spectral_radius=float("nan"))
+    d = inf.to_dict()
+    assert d["growth_factor_per_sample"] is None and d["spectral_radius"] is None and d["max_abs_error_long_rad"] == \
+        1.1e-3
+    json.dumps(rows, allow_nan=False)
+
+
+def test_built_rows_markdown():
+    from dfl.report.sensitivity import SensitivityRow
+    from dfl.simulate.verdict import RunVerdict
+
+    v = RunVerdict("converged", "settled", 0.5, 0.1, 0.0, 1e-4, 1e-6)
+    ok = SensitivityRow("case a", "tustin", np.array([1e-3, 2.5e-3]), np.array([5e-4, 1e-3]), np.array([3.0, 12.5]),
+                        np.array([0.0, 0.125]), np.array([0.01, 0.2]), verdict=v)
+    bad = SensitivityRow("case b", "tustin", None, None, None, None, None, diverged="diverged at t = 0.5 s")
+    assert format_sensitivity_table([ok, bad]).splitlines() == [
+        "| case | max abs error (rad) | rms error (rad) | max abs V (V) | saturated samples | alternating V (V) | "
+        "verdict |", "|---|---|---|---|---|---|---|",
+        "| case a | 0.0025 | 0.001 | 12.5 | 12.5% | 0.2 | converged |",
+        "| case b | diverged: diverged at t = 0.5 s | | | | |  |"]   # no verdict
