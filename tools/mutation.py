@@ -59,6 +59,10 @@ TESTS = {
     "src/dfl/models/arm.py": ["tests/models/test_arm.py", "tests/models/test_planar2.py", "tests/models/test_urdf.py"],
     "src/dfl/study.py": ["tests/test_study.py", "tests/test_study_validation.py"],
     "src/dfl/report/tables.py": ["tests/report/test_tables.py"],
+    "src/dfl/report/claims.py": ["tests/report/test_claims.py"],
+    "src/dfl/report/captions.py": ["tests/report/test_captions.py"],
+    # the pure-Python parts (findings, markdown, cells) on hand-built tables: no simulation
+    "src/dfl/report/sensitivity.py": ["tests/report/test_sensitivity.py", "-k", "built"],
 }
 
 #: ``--all``: (label, module, function regex or None).
@@ -75,6 +79,12 @@ TARGETS = [
     ("models/arm", "src/dfl/models/arm.py", None),
     ("study validation", "src/dfl/study.py",
      r"^(_per_joint|_scalar|_check_method|_all_numbers|_finite|Study\._check_\w+|Study\._count_joints)$"),
+    ("report/tables", "src/dfl/report/tables.py", None),
+    ("report/claims", "src/dfl/report/claims.py", None),
+    ("report/captions", "src/dfl/report/captions.py", None),
+    ("report/sensitivity text", "src/dfl/report/sensitivity.py",
+     r"^(_worst|_mrad|_cell_text|sensitivity_findings|format_sensitivity_table|SensitivityCell\.to_dict"
+     r"|SensitivityTable\.(cell|to_list))$"),
 ]
 
 _CMP_SWAP = {ast.Lt: ast.LtE, ast.LtE: ast.Lt, ast.Gt: ast.GtE, ast.GtE: ast.Gt, ast.Eq: ast.NotEq,
