@@ -63,6 +63,8 @@ TESTS = {
     "src/dfl/report/captions.py": ["tests/report/test_captions.py"],
     # the pure-Python parts (findings, markdown, cells) on hand-built tables: no simulation
     "src/dfl/report/sensitivity.py": ["tests/report/test_sensitivity.py", "-k", "built"],
+    # the text (section, insertion) on hand-built data; inductance_study itself needs the slow tests
+    "src/dfl/report/inductance.py": ["tests/report/test_inductance_report.py", "-k", "built"],
 }
 
 #: ``--all``: (label, module, function regex or None).
@@ -85,6 +87,7 @@ TARGETS = [
     ("report/sensitivity text", "src/dfl/report/sensitivity.py",
      r"^(_worst|_mrad|_cell_text|sensitivity_findings|format_sensitivity_table|SensitivityCell\.to_dict"
      r"|SensitivityTable\.(cell|to_list))$"),
+    ("report/inductance text", "src/dfl/report/inductance.py", r"^(inductance_section|insert_section)$"),
 ]
 
 _CMP_SWAP = {ast.Lt: ast.LtE, ast.LtE: ast.Lt, ast.Gt: ast.GtE, ast.GtE: ast.Gt, ast.Eq: ast.NotEq,

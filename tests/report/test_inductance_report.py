@@ -69,3 +69,57 @@ def test_insert_section():
 def test_bad_sweep():
     with pytest.raises(ValueError, match="sweep: every L/R must be > 0 s"):
         ind.inductance_study(load_study(builtin_study_path("puma560")), sweep=(1e-3, 0.0))
+
+
+# ------------------------------------------------------------------ the text, on data built by hand (no simulation)
+def _built_data():
+    run = {"method": "tustin", "L_H": [0.0] * 6, "max_error_rad": [1e-3, 2.5e-3], "peak_current_A": [3.0, 4.25],
+           "verdict": "growing", "spectral_radius": 1.04944}
+    return {"L_over_R_s": [1e-3, 1e-3, 2e-3], "source": "assumed", "statement": "The statement.",
+            "runs": {"tustin_without_L": run,
+                     "tustin_with_L": {**run, "L_H": [2.1e-3] * 6, "max_error_rad": [1e-3, 2.75e-3],
+                                       "spectral_radius": 1.06},
+                     "backward_without_L": {**run, "method": "backward", "verdict": "converged",
+                                            "spectral_radius": 0.5}},
+            "spectral_radius": {"tustin": {"without_L": 1.04944, "with_L": 1.06},
+                                "backward": {"without_L": 0.5, "with_L": 0.51}},
+            "sweep": [{"L_over_R_s": 1e-4, "spectral_radius": {"tustin": 1.05, "backward": 0.50004},
+                       "stable_run_max_error_rad": 0.00123456, "justified": True},
+                      {"L_over_R_s": 1e-2, "spectral_radius": {"tustin": 0.99, "backward": 0.7},
+                       "stable_run_max_error_rad": 0.002, "justified": False}]}
+
+
+def test_built_section_text():
+    assert ind.inductance_section(_built_data()) == [
+        "### Armature inductance", "",
+        "The paper neglects the motors' inductance. Here the current is a state of the simulated plant (L/R = 1, 1, "
+        "2 ms, assumed); the controller stays the paper's (L = 0). The statement.", "",
+        "| run | L | max abs error (rad) | peak abs current (A) | verdict | spectral radius |",
+        "|---|---|---|---|---|---|",
+        "| tustin | 0 | 0.0025 | 4.25 | growing | 1.0494 |",
+        "| tustin | L/R = 2 ms | 0.00275 | 4.25 | growing | 1.0600 |",      # the largest L/R of the joints
+        "| backward | 0 | 0.0025 | 4.25 | converged | 0.5000 |",
+        "",
+        "Drive-loop spectral radius at the hold pose, without / with the current states, then over the sweep (the "
+        "last column: max error of the backward run, rad):", "",
+        "| L/R (ms) | tustin | backward | backward max abs error | justified |",
+        "|---|---|---|---|---|",
+        "| 0 | 1.0494 | 0.5000 | | |",
+        "| 0.1 | 1.0500 | 0.5000 | 0.001235 | yes |",
+        "| 10 | 0.9900 | 0.7000 | 0.002 | no |",
+        "", f"Figure: `{ind.FIGURE_FILE}`.", ""]
+
+
+def test_built_insert_section():
+    lines = ["### L", "", "text"]
+    rep = "# r\n\n## What the paper does not report\n\n- a\n\n\n## Runs\n\nx\n"
+    assert ind.insert_section(rep, lines) == ("# r\n\n## What the paper does not report\n\n- a\n\n### L\n\ntext"
+                                              "\n## Runs\n\nx\n")
+    # the heading is the last section, or absent: at the end, after one blank line
+    last = "# r\n\n## What the paper does not report\n\n- a\n\n\n"
+    assert ind.insert_section(last, lines) == "# r\n\n## What the paper does not report\n\n- a\n\n### L\n\ntext\n"
+    assert ind.insert_section("# r\n\n## Runs\n", lines, heading="## Other") == "# r\n\n## Runs\n\n### L\n\ntext\n"
+    # a "## " inside the heading's own line does not end the section; a "### " subsection does not either
+    rep = "## What the paper does not report\n\n### sub\n\n- b\n## Files\n"
+    assert ind.insert_section(rep, lines) == "## What the paper does not report\n\n### sub\n\n- b\n\n### L\n\ntext" \
+                                             "\n## Files\n"
