@@ -65,6 +65,8 @@ TESTS = {
     "src/dfl/report/sensitivity.py": ["tests/report/test_sensitivity.py", "-k", "built"],
     # the text (section, insertion) on hand-built data; inductance_study itself needs the slow tests
     "src/dfl/report/inductance.py": ["tests/report/test_inductance_report.py", "-k", "built"],
+    # a hand-written page, not a reproduce run (needs Chromium: without one the check is skipped)
+    "src/dfl/report/browser.py": ["tests/report/test_browser.py"],
 }
 
 #: ``--all``: (label, module, function regex or None).
@@ -88,6 +90,7 @@ TARGETS = [
      r"^(_worst|_mrad|_cell_text|sensitivity_findings|format_sensitivity_table|SensitivityCell\.to_dict"
      r"|SensitivityTable\.(cell|to_list))$"),
     ("report/inductance text", "src/dfl/report/inductance.py", r"^(inductance_section|insert_section)$"),
+    ("report/browser", "src/dfl/report/browser.py", None),
 ]
 
 _CMP_SWAP = {ast.Lt: ast.LtE, ast.LtE: ast.Lt, ast.Gt: ast.GtE, ast.GtE: ast.Gt, ast.Eq: ast.NotEq,
