@@ -144,6 +144,12 @@ def test_long_horizon_verdicts_and_when_they_stop_holding(study, paper_design):
     assert c["continuous_vs_digital"].stops_holding_s == pytest.approx(2.5)
     # identical long runs are similar: prewarp holds over the long horizon too
     assert c["prewarp_error"].verdict_long == "holds" and c["prewarp_error"].stops_holding_s is None
+    # each claim's "ours" ends with its long-horizon number
+    assert c["prewarp_error"].ours.endswith("; over 6 s: max |e_prewarp - e_Tustin| = 0 rad")
+    assert c["digital_error"].ours.endswith("; over 6 s: max |e| = 0.1 rad (joint 1)")
+    assert c["continuous_vs_digital"].ours.endswith("; over 6 s: max |q_digital - q_continuous| = 0.1 rad")
+    assert c["wrist_load_torque"].ours.endswith("; over 6 s: max |tau_l| joints 4-6: 0.01 N*m")
+    assert c["voltages"].ours.endswith(f"; over 6 s: max |V| = 40.0 (all joints) V, saturated samples: {301 / 601:.1%}")
     assert c["wrist_load_torque"].verdict_long == "holds"
     assert c["stability"].verdict_long == "does not hold" and "saturating" in c["stability"].why
     for key in ("gains", "bandwidth", "tustin", "char_poly", "poles"):
