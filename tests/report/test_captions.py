@@ -149,6 +149,10 @@ def test_per_joint_gains_and_bandwidths(study, paper_design):
     assert text == ("Bode diagram of the continuous closed loop T(s) = (Kd s + Kp)/(s^2 + Kd s + Kp). What to see: "
                     "the magnitude crosses -3 dB at the bandwidth 41.20 rad/s (up to 65.01 rad/s), which sets the "
                     "sampling range of Step 2.")
+    # bandwidths that differ below the printed 0.01 rad/s: one number, not "65.01 (up to 65.01)"
+    design = SimpleNamespace(gains=gains, bandwidth_rad_s=np.array([65.01] * 5 + [65.012]), spec=paper_design.spec,
+                             paper_case=paper_design.paper_case)
+    assert "at the bandwidth 65.01 rad/s, which" in figure_captions(study, design, runs())["fig06_closed_loop_bode.png"]
     # the same Kp with other Kd: not the same gains either
     gains = SimpleNamespace(Kp=np.full(6, 1000.0), Kd=np.array([44.72] * 5 + [40.0]), n_joints=6)
     design = SimpleNamespace(gains=gains, bandwidth_rad_s=np.full(6, 65.01), spec=paper_design.spec,
@@ -203,3 +207,15 @@ def test_inductance_caption():
             "the inductance stops being justified. ")
     assert inductance_caption(data) == head + ", swept from 0.1 to 10 ms" + tail + "It holds."
     assert inductance_caption({}) == head + tail
+
+
+def test_trajectory_peaks_over_the_runs_horizon(study, paper_design):
+    # runs of 0.2 s of the 1 s quintic (0.7 rad): the peaks within [0, 0.2 s] are at its end, tau = 0.2:
+    # speed D/T 30 tau^2 (1 - tau)^2, acceleration D/T^2 60 tau (1 - tau)(1 - 2 tau)
+    short = {"continuous": make_run(0.2, kind="continuous"), "digital_tustin": make_run(0.2, error=0.001),
+             "digital_prewarp": make_run(0.2, error=0.001, method="prewarp")}
+    tau = 0.2
+    speed, acc = 0.7 * 30 * tau ** 2 * (1 - tau) ** 2, 0.7 * 60 * tau * (1 - tau) * (1 - 2 * tau)
+    text = figure_captions(study, paper_design, short)["fig03_desired_trajectory.png"]
+    assert f"Peak speed {speed:.3g} rad/s, peak acceleration {acc:.3g} rad/s^2:" in text
+    assert "Peak speed 0.538 rad/s, peak acceleration 4.03 rad/s^2:" in text

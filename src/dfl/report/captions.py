@@ -79,10 +79,11 @@ def figure_captions(study, design, runs, drive=(), figure_files=None) -> dict:
     gains = design.gains
     wb = np.asarray(design.bandwidth_rad_s, dtype=float)
     same_gains = np.allclose(gains.Kp, gains.Kp[0]) and np.allclose(gains.Kd, gains.Kd[0])
+    lowest, highest = f"{np.min(wb):.2f}", f"{np.max(wb):.2f}"
     captions["fig06_closed_loop_bode.png"] = (
         "Bode diagram of the continuous closed loop T(s) = (Kd s + Kp)/(s^2 + Kd s + Kp). What to see: the "
-        f"magnitude crosses -3 dB at the bandwidth {np.min(wb):.2f} rad/s"
-        + (f" (up to {np.max(wb):.2f} rad/s)" if np.ptp(wb) > 1e-9 else "")
+        f"magnitude crosses -3 dB at the bandwidth {lowest} rad/s"
+        + (f" (up to {highest} rad/s)" if highest != lowest else "")
         + ", which sets the sampling range of Step 2."
         + (f" Every joint has the same gains (Kp = {gains.Kp[0]:.4g} 1/s^2, Kd = {gains.Kd[0]:.4g} 1/s), so all "
            f"{gains.n_joints} joints' curves coincide: one line, dashed in the {gains.n_joints} colours."
