@@ -321,6 +321,31 @@ def test_built_table_markdown_and_rows():
     json.dumps(rows, allow_nan=False)
 
 
+def test_built_table_unstable_design_takes_the_largest_ratio():
+    from dfl.report.sensitivity import Perturbation, sensitivity_findings
+
+    t = _built_table()
+    # Coulomb now has a stable error (1 mrad) and 9 mrad on tustin: 9 times, more than the encoder's 5.71
+    cells = [dataclasses.replace(c, max_abs_error_rad=1e-3, verdict="converged")
+             if (c.perturbation, c.design) == ("coulomb", "backward") else
+             dataclasses.replace(c, max_abs_error_rad=9e-3) if (c.perturbation, c.design) == ("coulomb", "tustin")
+             else c for c in t.cells]
+    # and a row with the delay column only, which the delay-0 comparison leaves out
+    late = Perturbation("late", "late only", {}, (1,))
+    cells += [_cell("late", "late only", m, 1, 1e-3, 1e-3) for m in t.designs]
+    f = sensitivity_findings(dataclasses.replace(t, cells=tuple(cells), perturbations=t.perturbations + (late,)))
+    assert ("On tustin (delay 0) the same perturbations look 9 times worse at most ('Coulomb': 9 mrad, growing, "
+            "against 1 mrad on the stable designs)") in "\n".join(f)
+
+
+def test_built_worst_joint():
+    from dfl.report.sensitivity import _worst
+
+    # a cell's metric is the worst joint's; a diverged run has none
+    assert _worst(np.array([1e-3, 3e-3, 2e-3])) == 3e-3 and type(_worst(np.array([1.0]))) is float
+    assert _worst(None) is None
+
+
 def test_built_rows_markdown():
     from dfl.report.sensitivity import SensitivityRow
     from dfl.simulate.verdict import RunVerdict
