@@ -58,6 +58,15 @@ TESTS = {
     "src/dfl/models/plant.py": ["tests/models/test_plant.py"],
     "src/dfl/models/arm.py": ["tests/models/test_arm.py", "tests/models/test_planar2.py", "tests/models/test_urdf.py"],
     "src/dfl/study.py": ["tests/test_study.py", "tests/test_study_validation.py"],
+    "src/dfl/report/tables.py": ["tests/report/test_tables.py"],
+    "src/dfl/report/claims.py": ["tests/report/test_claims.py"],
+    "src/dfl/report/captions.py": ["tests/report/test_captions.py"],
+    # the pure-Python parts (findings, markdown, cells) on hand-built tables: no simulation
+    "src/dfl/report/sensitivity.py": ["tests/report/test_sensitivity.py", "-k", "built"],
+    # the text (section, insertion) on hand-built data; inductance_study itself needs the slow tests
+    "src/dfl/report/inductance.py": ["tests/report/test_inductance_report.py", "-k", "built"],
+    # a hand-written page, not a reproduce run (needs Chromium: without one the check is skipped)
+    "src/dfl/report/browser.py": ["tests/report/test_browser.py"],
 }
 
 #: ``--all``: (label, module, function regex or None).
@@ -74,6 +83,14 @@ TARGETS = [
     ("models/arm", "src/dfl/models/arm.py", None),
     ("study validation", "src/dfl/study.py",
      r"^(_per_joint|_scalar|_check_method|_all_numbers|_finite|Study\._check_\w+|Study\._count_joints)$"),
+    ("report/tables", "src/dfl/report/tables.py", None),
+    ("report/claims", "src/dfl/report/claims.py", None),
+    ("report/captions", "src/dfl/report/captions.py", None),
+    ("report/sensitivity text", "src/dfl/report/sensitivity.py",
+     r"^(_worst|_mrad|_cell_text|sensitivity_findings|format_sensitivity_table|SensitivityCell\.to_dict"
+     r"|SensitivityTable\.(cell|to_list))$"),
+    ("report/inductance text", "src/dfl/report/inductance.py", r"^(inductance_section|insert_section)$"),
+    ("report/browser", "src/dfl/report/browser.py", None),
 ]
 
 _CMP_SWAP = {ast.Lt: ast.LtE, ast.LtE: ast.Lt, ast.Gt: ast.GtE, ast.GtE: ast.Gt, ast.Eq: ast.NotEq,
