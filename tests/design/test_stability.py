@@ -78,7 +78,7 @@ def test_jury_verdict_equals_root_test(spec, lead, neg):
 
 
 def _count_exact_refinements(monkeypatch):
-    import dfl.design.stability as stab
+    import dfl.design.jury_table as stab   # where jury() looks the refinement up
 
     calls = []
     orig = stab._jury_exact_margins

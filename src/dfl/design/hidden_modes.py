@@ -1,0 +1,118 @@
+"""Hidden modes: pole-zero cancellations in the open loop, whose modes stay in the closed loop.
+
+The paper (Section VI) cancels the controller pole at ``z = -1`` (Tustin) against
+the ZOH zero at ``z = -1``; the mode remains, on the unit circle (docs/method.md §6).
+:func:`_find_cancellations` finds every common root of an open loop's numerator and
+denominator (a residual and a distance test, :data:`CANCELLATION_TOL`,
+:data:`CANCELLATION_DISTANCE`), records it as a :class:`HiddenMode` naming the
+elements whose pole and zero cancel, and returns the reduced loop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .zplane import UNIT_CIRCLE_TOL, _clean, _fmt_z, _rel_residual, _root_distance, _trim
+
+__all__ = ["HiddenMode", "CANCELLATION_TOL", "CANCELLATION_DISTANCE"]
+
+#: Relative residual below which a numerator root counts as a root of the
+#: denominator (pole-zero cancellation). A simple root computed by
+#: ``np.roots`` for these low-order polynomials has a relative residual of
+#: ~1e-15..1e-13; a pole and a zero 1e-6 apart leave a residual ~1e-6. 1e-9
+#: sits between the two by orders of magnitude.
+CANCELLATION_TOL = 1e-9
+#: Distance (relative to ``max(1, |z|)``) within which a numerator root must lie
+#: from a denominator root, besides the residual test, to count as cancelling it
+#: (bounded by Newton steps, see ``_root_distance``). A simple common root computed
+#: in floating point sits ~1e-15 from it, a double one ~1e-8 (sqrt of rounding).
+CANCELLATION_DISTANCE = 1e-6
+
+
+@dataclass(frozen=True)
+class HiddenMode:
+    """A pole-zero cancellation in the open loop; the mode stays in the closed loop.
+
+    Attributes
+    ----------
+    location : complex
+        The cancelled root ``z0``.
+    magnitude : float
+        ``|z0|``.
+    on_or_outside_unit_circle : bool
+        True when ``|z0| >= 1 - UNIT_CIRCLE_TOL`` (not asymptotically stable).
+    kind : str
+        ``"on unit circle"``, ``"outside"`` or ``"inside"``.
+    description : str
+        Which element's pole cancels which element's zero, and the
+        consequence.
+    """
+
+    location: complex
+    magnitude: float
+    on_or_outside_unit_circle: bool
+    kind: str
+    description: str
+
+
+def _describe_roots(z0, parts: dict) -> list[str]:
+    return [name for name, p in parts.items() if p is not None and len(_trim(p)) > 1
+            and _rel_residual(_trim(p), z0) <= CANCELLATION_TOL]
+
+
+def _find_cancellations(num, den, pole_parts: dict, zero_parts: dict):
+    """Common roots of num and den; returns (modes, reduced_num, reduced_den)."""
+    num = _trim(np.asarray(num, float))
+    den = _trim(np.asarray(den, float))
+    modes: list[HiddenMode] = []
+    if len(num) < 2:
+        return modes, num, den
+    zeros = np.roots(num)
+    # process real roots and one of each complex pair
+    for zn in sorted(zeros, key=lambda z: (abs(z.imag), z.real)):
+        if zn.imag < -1e-12 * max(1.0, abs(zn)):
+            continue
+        is_real = abs(zn.imag) <= 1e-9 * max(1.0, abs(zn))
+        z0 = complex(zn.real, 0.0) if is_real else complex(zn)
+        if is_real and abs(z0.real - round(z0.real)) <= 4.0 * np.finfo(float).eps:
+            # -1, 0, 1 computed as a root carry an ulp of rounding; deflating by the
+            # exact integer keeps (z - 1)^2 exact in the reduced loop (discrete_margins
+            # evaluates it at omega Ts ~ 1e-6 rad, where the ulp would be 1e-4 of it)
+            z0 = complex(float(round(z0.real)), 0.0)
+        if len(den) < 2 or len(num) < 2:
+            break
+        if _rel_residual(den, z0) > CANCELLATION_TOL or _rel_residual(num, z0) > CANCELLATION_TOL:
+            continue
+        if _root_distance(den, z0) > CANCELLATION_DISTANCE * max(1.0, abs(z0)):
+            continue  # small residual only because den is flat there (a multiple root nearby)
+        factor = np.array([1.0, -z0.real]) if is_real else np.array([1.0, -2.0 * z0.real, abs(z0) ** 2])
+        if len(den) <= len(factor) - 1 or len(num) <= len(factor) - 1:
+            continue
+        num = _clean(np.polydiv(num, factor)[0])
+        den = _clean(np.polydiv(den, factor)[0])
+        mag = abs(z0)
+        if abs(mag - 1.0) <= UNIT_CIRCLE_TOL:
+            kind = "on unit circle"
+        elif mag > 1.0:
+            kind = "outside"
+        else:
+            kind = "inside"
+        poles_of = _describe_roots(z0, pole_parts)
+        zeros_of = _describe_roots(z0, zero_parts)
+        consequence = {
+            "on unit circle": "the closed loop keeps this mode on the unit circle: marginally stable"
+            + (" (at z = -1 it shows as a control signal alternating sign every sample)" if abs(z0 + 1) < 1e-6 else ""),
+            "outside": "the closed loop keeps this unstable mode: internally unstable",
+            "inside": "the closed loop keeps this mode, stable (|z| < 1)",
+        }[kind]
+        text = (f"{' and '.join(poles_of) or 'open-loop'} pole at z = {_fmt_z(z0)} cancels "
+                f"{' and '.join(zeros_of) or 'open-loop'} zero at z = {_fmt_z(z0)}; {consequence}")
+        locs = [z0] if is_real else [z0, z0.conjugate()]
+        for loc in locs:
+            modes.append(HiddenMode(location=complex(loc), magnitude=float(mag),
+                                    on_or_outside_unit_circle=bool(kind != "inside"), kind=kind,
+                                    description=text))
+    return modes, num, den
+
