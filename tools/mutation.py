@@ -40,6 +40,12 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 
+# test_jury_verdict_equals_root_test is left out: hypothesis (seed 0 among others) finds a
+# polynomial with a six-fold root at 0.75 that jury() calls singular (its first-order
+# rounding bound is 1e7 times the actual error there), so the unmutated run fails
+_STABILITY_TESTS = ["tests/design/test_stability.py",
+                    "--deselect", "tests/design/test_stability.py::test_jury_verdict_equals_root_test"]
+
 #: Tests that exercise each target module (those that import it, directly or through
 #: its package). Paths relative to the repository root.
 TESTS = {
@@ -48,12 +54,15 @@ TESTS = {
     "src/dfl/design/sampling.py": ["tests/design/test_sampling.py"],
     "src/dfl/design/discretize.py": ["tests/design/test_discretize.py"],
     "src/dfl/design/drive_loop.py": ["tests/design/test_drive_loop.py"],
-    # test_jury_verdict_equals_root_test is left out: hypothesis (seed 0 among others) finds a
-    # polynomial with a six-fold root at 0.75 that jury() calls singular (its first-order
-    # rounding bound is 1e7 times the actual error there), so the unmutated run fails
-    "src/dfl/design/stability.py": ["tests/design/test_stability.py",
-                                    "--deselect", "tests/design/test_stability.py::test_jury_verdict_equals_root_test"],
+    "src/dfl/design/stability.py": _STABILITY_TESTS,
+    "src/dfl/design/zplane.py": _STABILITY_TESTS,
+    "src/dfl/design/jury_table.py": _STABILITY_TESTS,
+    "src/dfl/design/hidden_modes.py": _STABILITY_TESTS,
+    "src/dfl/design/margins.py": _STABILITY_TESTS,
     "src/dfl/design/pipeline.py": ["tests/design/test_pipeline.py"],
+    "src/dfl/design/spec.py": ["tests/design/test_pipeline.py"],
+    "src/dfl/design/result.py": ["tests/design/test_pipeline.py"],
+    "src/dfl/design/design_report.py": ["tests/design/test_pipeline.py"],
     "src/dfl/models/motors.py": ["tests/models/test_motors.py", "tests/models/test_plant.py"],
     "src/dfl/models/plant.py": ["tests/models/test_plant.py"],
     "src/dfl/models/arm.py": ["tests/models/test_arm.py", "tests/models/test_planar2.py", "tests/models/test_urdf.py"],
@@ -68,7 +77,14 @@ TARGETS = [
     ("design/discretize", "src/dfl/design/discretize.py", None),
     ("design/drive_loop", "src/dfl/design/drive_loop.py", None),
     ("design/stability", "src/dfl/design/stability.py", None),
+    ("design/zplane", "src/dfl/design/zplane.py", None),
+    ("design/jury_table", "src/dfl/design/jury_table.py", None),
+    ("design/hidden_modes", "src/dfl/design/hidden_modes.py", None),
+    ("design/margins", "src/dfl/design/margins.py", None),
     ("design/pipeline", "src/dfl/design/pipeline.py", None),
+    ("design/spec", "src/dfl/design/spec.py", None),
+    ("design/result", "src/dfl/design/result.py", None),
+    ("design/design_report", "src/dfl/design/design_report.py", None),
     ("models/motors", "src/dfl/models/motors.py", None),
     ("models/plant", "src/dfl/models/plant.py", None),
     ("models/arm", "src/dfl/models/arm.py", None),

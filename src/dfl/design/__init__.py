@@ -6,8 +6,12 @@ The four steps and the stability analysis, one concept per module:
 * :mod:`~dfl.design.frequency` -- closed-loop frequency response, bandwidth;
 * :mod:`~dfl.design.sampling` -- Step 2, sampling period from the bandwidth;
 * :mod:`~dfl.design.discretize` -- Step 4, digitizing the PD (Tustin, prewarp, ...);
-* :mod:`~dfl.design.stability` -- ZOH plant, Jury test, hidden modes, margins;
-* :mod:`~dfl.design.pipeline` -- everything in one call, as data and as text.
+* :mod:`~dfl.design.stability` -- ZOH plant and the loop's analysis, from
+  :mod:`~dfl.design.zplane` (polynomials in z), :mod:`~dfl.design.jury_table` (Jury test),
+  :mod:`~dfl.design.hidden_modes` (pole-zero cancellations) and :mod:`~dfl.design.margins`
+  (gain, phase and delay margins);
+* :mod:`~dfl.design.pipeline` -- everything in one call (:mod:`~dfl.design.spec` its inputs,
+  :mod:`~dfl.design.result` its output as data, :mod:`~dfl.design.design_report` as text).
 
 Quick start::
 
@@ -29,10 +33,16 @@ if TYPE_CHECKING:  # the names, for type checkers; at run time they load on firs
                              format_drive_loop_table)
     from .gains import (PAPER_Q1, PAPER_Q2, PAPER_RHO, OuterLoopGains, double_integrator, gains_direct,
                         gains_from_natural_frequency, lqr_double_integrator_closed_form, lqr_gains)
-    from .pipeline import DesignResult, DesignSpec, format_design_report, format_poly, format_tf, run_design
+    from .design_report import format_design_report, format_poly, format_tf
+    from .hidden_modes import CANCELLATION_TOL, HiddenMode
+    from .jury_table import JURY_SAFETY, JuryResult, jury
+    from .margins import LoopMargins, discrete_margins
+    from .pipeline import run_design
+    from .result import DesignResult
     from .sampling import PAPER_TS, SamplingChoice, check_sampling_period, choose_sampling
-    from .stability import (CANCELLATION_TOL, JURY_SAFETY, UNIT_CIRCLE_TOL, HiddenMode, JuryResult, LoopAnalysis,
-                            LoopMargins, analyze_loop, discrete_margins, jury, zoh_double_integrator)
+    from .spec import DesignSpec
+    from .stability import LoopAnalysis, analyze_loop, zoh_double_integrator
+    from .zplane import UNIT_CIRCLE_TOL
 
 #: public name -> submodule that defines it (imported on first access, PEP 562)
 _LAZY = {
@@ -60,26 +70,26 @@ _LAZY = {
     "gains_from_natural_frequency": ".gains",
     "lqr_double_integrator_closed_form": ".gains",
     "lqr_gains": ".gains",
-    "DesignResult": ".pipeline",
-    "DesignSpec": ".pipeline",
-    "format_design_report": ".pipeline",
-    "format_poly": ".pipeline",
-    "format_tf": ".pipeline",
+    "DesignResult": ".result",
+    "DesignSpec": ".spec",
+    "format_design_report": ".design_report",
+    "format_poly": ".design_report",
+    "format_tf": ".design_report",
     "run_design": ".pipeline",
     "PAPER_TS": ".sampling",
     "SamplingChoice": ".sampling",
     "check_sampling_period": ".sampling",
     "choose_sampling": ".sampling",
-    "CANCELLATION_TOL": ".stability",
-    "JURY_SAFETY": ".stability",
-    "UNIT_CIRCLE_TOL": ".stability",
-    "HiddenMode": ".stability",
-    "JuryResult": ".stability",
+    "CANCELLATION_TOL": ".hidden_modes",
+    "JURY_SAFETY": ".jury_table",
+    "UNIT_CIRCLE_TOL": ".zplane",
+    "HiddenMode": ".hidden_modes",
+    "JuryResult": ".jury_table",
     "LoopAnalysis": ".stability",
-    "LoopMargins": ".stability",
+    "LoopMargins": ".margins",
     "analyze_loop": ".stability",
-    "discrete_margins": ".stability",
-    "jury": ".stability",
+    "discrete_margins": ".margins",
+    "jury": ".jury_table",
     "zoh_double_integrator": ".stability",
 }
 
