@@ -11,22 +11,31 @@ the few lines of JavaScript are inline, every figure is embedded as a PNG data U
 (the study and robot, the parameter table with provenance labels, the figure
 captions, the command, version and time); :func:`report_context` turns a summary
 into the template's context; :func:`write_report_html` writes the page atomically.
+
+This module assembles the pages (``dfl reproduce``'s, ``dfl compare``'s and ``dfl
+sweep``'s) and writes them; the parts live beside it, and their names are importable
+from here too: :mod:`~dfl.report.html_metadata` (:func:`report_metadata`,
+:func:`generated_info`), :mod:`~dfl.report.html_format` (numbers and verdicts as text
+and CSS classes), :mod:`~dfl.report.html_figures` (figure embedding, the chart's
+data) and :mod:`~dfl.report.html_sections` (claims, findings, tables).
 """
 
 from __future__ import annotations
 
-import base64
 import json
-import platform
-import re
-import sys
 from collections import Counter
-from datetime import datetime, timezone
 from pathlib import Path
 
-import numpy as np
-
 from .._io import MANIFEST, read_manifest, write_text_atomic
+from .html_figures import _KEY_FIGURES, _chart_data, _figures
+from .html_format import _num, _poly, _provenance_kind, _stability_class, _tf, _vec, _worst, _z, verdict_class
+from .html_metadata import generated_info, report_metadata
+from .html_sections import _analysis, _claims, _findings, _inductance, _sensitivity_table, _verdict_counts
+
+# The names that lived here before the split, still importable from this module.
+from .html_figures import _CHART_MAX_POINTS, _CHART_RUNS, _FIGURE_SUFFIXES, _figure_title  # noqa: F401
+from .html_format import _run_verdict  # noqa: F401
+from .html_metadata import _command_line  # noqa: F401
 
 __all__ = ["REPORT_HTML", "GENERATOR", "COMPARE_JSON", "report_metadata", "generated_info", "report_context",
            "render_report_html", "compare_context", "render_compare_html", "write_report_html", "verdict_class",
@@ -41,342 +50,8 @@ GENERATOR = "dfl report.html"
 
 _TEMPLATE = "report.html.j2"
 
-#: The figures that show the key finding (the growing voltage chatter of the Tustin loop on the driven arm):
-#: the chatter (over the long horizon when there is one, else at the paper's) and the pole outside the circle.
-_KEY_FIGURES = (("fig14_long_horizon.png", "fig09_motor_voltages.png"), ("fig13_z_plane.png",))
-_FIGURE_SUFFIXES = (".png", ".svg")
 
-
-# ----------------------------------------------------------------------------- data written into summary.json
-def report_metadata(study, design, runs, drive=(), *, figure_files=None, command: str | None = None,
-                    sensitivity=None) -> dict:
-    """The parts of ``summary.json`` the reports need besides the numbers.
-
-    Parameters
-    ----------
-    study : dfl.study.Study
-    design : dfl.design.DesignResult
-    runs : dict of SimulationResult
-    drive : sequence of DriveLoopAnalysis
-    figure_files : dict, optional
-        Figure file -> description (default :data:`dfl.report.reproduce.FIGURE_FILES`).
-    command : str, optional
-        The command that produced the directory (default: this process's command line).
-    sensitivity : dfl.report.sensitivity.SensitivityTable, optional
-        Its findings and horizons go into ``sensitivity_findings`` and ``sensitivity_horizons_s``
-        (its cells are ``summary.json["sensitivity"]`` already).
-
-    Returns
-    -------
-    dict
-        ``study`` (name, robot, joints, source), ``parameters``
-        (:func:`dfl.report.tables.parameter_dict`: values with units and
-        sourced/derived/assumed labels), ``figures`` (file -> caption, from
-        :func:`dfl.report.captions.figure_captions`) and ``generated`` (command,
-        dfl version, UTC time, Python); with ``sensitivity``, ``sensitivity_findings``
-        (list of str) and ``sensitivity_horizons_s`` ([paper's, long], s).
-    """
-    from .captions import figure_captions
-    from .tables import parameter_dict
-
-    plant = study.plant()
-    source = getattr(study, "source", None)
-    extra = {}
-    if sensitivity is not None and hasattr(sensitivity, "findings"):
-        extra = {"sensitivity_findings": [str(f) for f in sensitivity.findings],
-                 "sensitivity_horizons_s": [float(sensitivity.duration_s), float(sensitivity.long_duration_s)]}
-    return {**extra,
-        "study": {"name": study.name, "robot": plant.name, "n_joints": plant.n,
-                  "source": str(source) if source is not None else None},
-        "parameters": parameter_dict(plant),
-        "figures": figure_captions(study, design, runs, drive, figure_files),
-        "generated": generated_info(command),
-    }
-
-
-def generated_info(command: str | None = None, *, api: str = "dfl.report.reproduce.reproduce") -> dict:
-    """What produced an output directory: ``command``, ``dfl_version``, ``created_utc``, ``python``.
-
-    Parameters
-    ----------
-    command : str, optional
-        Default: this process's command line (``dfl ...``).
-    api : str
-        The Python function named as the command when the process is not ``dfl``.
-    """
-    from .. import __version__
-
-    return {"command": command or _command_line(api), "dfl_version": __version__,
-            "created_utc": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
-            "python": platform.python_version()}
-
-
-def _command_line(api: str = "dfl.report.reproduce.reproduce") -> str:
-    import shlex
-
-    argv0 = Path(sys.argv[0]).name if sys.argv and sys.argv[0] else ""
-    if argv0 == "dfl":
-        return shlex.join(["dfl", *sys.argv[1:]])
-    return f"{api}(...) from Python" + (f" ({argv0})" if argv0 else "")
-
-
-# ----------------------------------------------------------------------------- formatting
-def verdict_class(verdict) -> str:
-    """CSS class of a verdict: ``good`` (agrees, holds), ``bad`` (does not hold), ``warn`` (differs, incomplete,
-    stops holding ...), ``none`` (no verdict)."""
-    if verdict is None or str(verdict).strip() in ("", "-", "n/a", "not applicable"):
-        return "none"
-    v = str(verdict).strip().lower()
-    if v.startswith(("does not hold", "fails", "not ", "unstable", "diverged", "growing", "saturating")):
-        return "bad"
-    if v in ("agrees", "holds", "converged") or v.startswith(("agrees", "holds", "converged")) and \
-            not any(w in v for w in ("until", "stops", "then", "but")):
-        return "good"
-    return "warn"
-
-
-def _num(x, fmt: str = ".4g", unit: str = "") -> str:
-    if x is None:
-        return "-"
-    if isinstance(x, str):
-        return x
-    x = float(x)
-    if not np.isfinite(x):
-        return "inf" if x > 0 else "-inf"
-    return format(x, fmt) + (f" {unit}" if unit else "")
-
-
-def _vec(values, fmt: str = ".4g", unit: str = "") -> str:
-    """A per-joint vector, ``1000 (all joints)`` when all equal."""
-    if values is None:
-        return "-"
-    if not isinstance(values, (list, tuple)):
-        return _num(values, fmt, unit)
-    if len(values) == 0:
-        return "-"
-    if all(v == values[0] for v in values):
-        return _num(values[0], fmt, unit) + " (all joints)"
-    return "[" + ", ".join(_num(v, fmt) for v in values) + "]" + (f" {unit}" if unit else "")
-
-
-def _worst(values):
-    if not values:
-        return None, None
-    arr = np.array([np.nan if v is None else float(v) for v in values])
-    if np.all(np.isnan(arr)):
-        return None, None
-    j = int(np.nanargmax(arr))
-    return float(arr[j]), j + 1
-
-
-def _poly(p, decimals: int = 4) -> str:
-    from ..design import format_poly
-
-    return format_poly(p, decimals=decimals)
-
-
-def _tf(num, den, decimals: int = 2) -> str:
-    from ..design import format_tf
-
-    return format_tf(num, den, decimals=decimals)
-
-
-def _z(c, digits: int = 4) -> str:
-    re_, im = (c[0], c[1]) if isinstance(c, (list, tuple)) else (float(c), 0.0)
-    if abs(im) < 1e-12:
-        return f"{re_:.{digits}f}"
-    return f"{re_:.{digits}f} {'+' if im >= 0 else '-'} {abs(im):.{digits}f}j"
-
-
-def _run_verdict(run: dict):
-    v = run.get("verdict")
-    if isinstance(v, dict):
-        return v.get("verdict") or v.get("class") or v.get("label")
-    return v
-
-
-# ----------------------------------------------------------------------------- context
-def _claims(summary: dict) -> tuple[list, bool]:
-    rows = []
-    raw = summary.get("claims") or []
-    has_long = any(isinstance(c, dict) and "verdict_long" in c for c in raw)
-    for i, c in enumerate(raw, start=1):
-        verdict = c.get("verdict")
-        long_ = c.get("verdict_long")
-        rows.append({"n": i, "id": c.get("id", c.get("key", str(i))), "claim": c.get("claim", ""),
-                     "paper": c.get("paper", ""), "ours": c.get("ours", ""),
-                     "verdict": verdict if verdict not in (None, "") else "-", "verdict_class": verdict_class(verdict),
-                     "verdict_long": long_ if long_ not in (None, "") else "-",
-                     "verdict_long_class": verdict_class(long_),
-                     "stops": (f"stops holding at t = {float(c['stops_holding_s']):.3g} s"
-                               if isinstance(c.get("stops_holding_s"), (int, float)) else ""),
-                     "stops_s": (float(c["stops_holding_s"])
-                                 if isinstance(c.get("stops_holding_s"), (int, float)) else None),
-                     "why": c.get("why", c.get("note", "")) or ""})
-    return rows, has_long
-
-
-def _verdict_counts(rows, key: str) -> list[dict]:
-    counts = Counter(r[key] for r in rows if r[key] != "-")
-    return [{"verdict": v, "count": n, "cls": verdict_class(v)} for v, n in counts.items()]
-
-
-def _analysis(summary: dict, method: str, delay: int, key: str = "stability"):
-    for a in (summary.get("design") or {}).get(key) or []:
-        if a.get("method") == method and a.get("delay_samples") == delay:
-            return a
-    return None
-
-
-def _findings(summary: dict, claims: list) -> list[dict]:
-    """The main findings, one sentence each, from the summary's numbers (each with the figure that shows it)."""
-    out: list[dict] = []   # {"text": str, "href": str, "key": bool}
-    bad = [c for c in claims if c["verdict_class"] == "bad"]
-    bad_long = [c for c in claims if c["verdict_long_class"] == "bad"]
-    if claims:
-        good = sum(c["verdict_class"] == "good" for c in claims)
-        text = f"{good} of {len(claims)} claims of the paper agree or hold at its horizon"
-        if bad:
-            text += "; " + ", ".join(f"#{c['n']} ({c['claim']})" for c in bad) + " do" + \
-                    ("es" if len(bad) == 1 else "") + " not hold"
-        if bad_long:
-            text += f"; over the long horizon {len(bad_long)} do not hold"
-        out.append({"text": text + ".", "href": "#claims"})
-    drive = _analysis(summary, "tustin", 0, "drive_stability") if summary.get("design") else None
-    if drive is not None:
-        dz = drive.get("dominant_pole")
-        where = f"z = {_z(dz, 3)}" if dz else f"|z| = {drive['max_pole_magnitude']:.3f}"
-        if not drive.get("stable", True):
-            rho = float(drive["max_pole_magnitude"])
-            ts = float(drive.get("Ts_s") or 0.0)
-            per_s = f" (x{rho ** (1.0 / ts):.3g} per second)" if ts > 0 else ""
-            out.append({"text": f"On the electrically driven arm the paper's Tustin loop is unstable: its mode at "
-                                f"z = -1 moves to {where}, |z| = {rho:.3f}, so the motor voltages chatter with an "
-                                f"amplitude growing x{rho:.3f} per sample{per_s}.",
-                        "href": "#fig09_motor_voltages.png", "key": True})
-        else:
-            out.append({"text": f"On the electrically driven arm the Tustin loop is stable (max |z| = "
-                                f"{drive['max_pole_magnitude']:.3f}).", "href": "#drive"})
-    long_run = (summary.get("runs") or {}).get("digital_tustin_long")
-    if long_run and _run_verdict(long_run):
-        ev = long_run.get("verdict_evidence") or {}
-        text = (f"Over the long horizon ({_num(long_run.get('duration_s'), 'g')} s) the Tustin run is "
-                f"{_run_verdict(long_run)}" + (f": {ev['reason']}" if ev.get("reason") else ""))
-        stops = sorted((c["stops_s"], c["claim"]) for c in claims if c["stops_s"] is not None)
-        if stops:
-            text += "; the paper's claims stop holding from t = " + ", ".join(
-                f"{t:.3g} s ({name})" for t, name in stops[:3])
-            text += f" and {len(stops) - 3} more" if len(stops) > 3 else ""
-        out.append({"text": text + ".", "href": "#fig14_long_horizon.png" if any(
-            n == "fig14_long_horizon.png" for n in summary.get("figures") or {}) else "#runs", "key": False})
-    pc = _analysis(summary, "tustin", 0)
-    if pc is not None:
-        hidden = [h for h in pc.get("hidden_modes") or [] if h.get("on_or_outside_unit_circle")]
-        if hidden:
-            out.append({"text": "Tustin's controller pole at z = -1 cancels the zero of the zero-order hold: the "
-                                "unreduced loop keeps a mode on the unit circle that the Jury test on the reduced "
-                                "polynomial cannot see.", "href": "#fig13_z_plane.png"})
-        d1 = _analysis(summary, "tustin", 1)
-        if d1 is not None and pc.get("phase_margin_deg") is not None and d1.get("phase_margin_deg") is not None:
-            out.append({"text": f"A one-sample computation delay cuts the phase margin from "
-                                f"{pc['phase_margin_deg']:.0f} deg to {d1['phase_margin_deg']:.0f} deg.",
-                        "href": "#margins"})
-    stable_alt = [a["method"] for a in (summary.get("design") or {}).get("drive_stability") or []
-                  if a.get("delay_samples") == 0 and a.get("stable") and a.get("method") not in ("tustin", "prewarp")]
-    if stable_alt:
-        out.append({"text": "On the driven arm " + " and ".join(stable_alt) + " stay stable (the alternatives to "
-                            "Tustin).", "href": "#drive"})
-    cont = (summary.get("runs") or {}).get("continuous")
-    if cont and cont.get("max_abs_error_rad"):
-        peak, _ = _worst(cont["max_abs_error_rad"])
-        if peak is not None and peak < 1e-9:
-            out.append({"text": f"The continuous loop tracks to round-off ({peak:.0e} rad): every error of the "
-                                "digital runs comes from sampling, hold and digitizing.",
-                        "href": "#fig04_tracking_error_continuous.png"})
-    for f in out:
-        f.setdefault("key", False)
-    return out
-
-
-def _figures(summary: dict, directory: Path, prefix: str = "fig") -> list[dict]:
-    captions = dict(summary.get("figures") or {})
-    if not captions:   # a summary.json written before captions were stored: the short descriptions
-        try:
-            from .reproduce import FIGURE_FILES
-            captions = {k: f"{v[:1].upper()}{v[1:]}." for k, v in FIGURE_FILES.items()}
-        except ImportError:  # pragma: no cover
-            captions = {}
-    names = [n for n in captions if (directory / n).is_file()]
-    names += sorted(p.name for p in directory.iterdir()
-                    if p.suffix in _FIGURE_SUFFIXES and p.name.startswith(prefix) and p.name not in captions)
-    figures = []
-    for i, name in enumerate(names, start=1):
-        path = directory / name
-        fig = {"name": name, "id": name, "n": i, "caption": captions.get(name, ""),
-               "title": _figure_title(name), "svg": "", "src": ""}
-        if path.suffix == ".svg":
-            text = path.read_text(encoding="utf-8")
-            fig["svg"] = re.sub(r"^\s*<\?xml[^>]*\?>\s*(<!DOCTYPE[^>]*>\s*)?", "", text)
-        else:
-            fig["src"] = "data:image/png;base64," + base64.b64encode(path.read_bytes()).decode("ascii")
-        figures.append(fig)
-    return figures
-
-
-def _figure_title(name: str) -> str:
-    m = re.match(r"fig(\d+)_(.*)\.\w+$", name)
-    if not m:
-        return name
-    return f"Fig. {int(m.group(1))}: " + m.group(2).replace("_", " ")
-
-
-#: Runs whose voltages and errors the page plots interactively, the first one found in the directory.
-_CHART_RUNS = ("digital_tustin_long", "digital_tustin")
-
-#: At most this many points per curve in the interactive chart (the page stays small).
-_CHART_MAX_POINTS = 4000
-
-
-def _chart_data(summary: dict, directory: Path) -> dict | None:
-    """Voltages and errors of the Tustin run at its sampling instants, from its CSV, for the zoomable chart."""
-    import csv
-
-    runs = summary.get("runs") or {}
-    for name in _CHART_RUNS:
-        path = directory / f"timeseries_{name}.csv"
-        if name in runs and path.is_file():
-            break
-    else:
-        return None
-    try:
-        with open(path, newline="", encoding="utf-8") as fh:
-            reader = csv.reader(fh)
-            header = next(reader)
-            rows = np.array([[float(x) for x in row] for row in reader if row], dtype=float)
-    except (OSError, ValueError, StopIteration, UnicodeDecodeError):
-        return None
-    v_cols = [i for i, h in enumerate(header) if re.fullmatch(r"V\d+_V", h)]
-    e_cols = [i for i, h in enumerate(header) if re.fullmatch(r"error\d+_rad", h)]
-    if rows.ndim != 2 or rows.shape[0] < 2 or not v_cols or header[0] != "t_s":
-        return None
-    t = rows[:, 0]
-    ts = runs[name].get("Ts_s")
-    if ts:   # the held voltage is constant over a sample: one point per sample shows every step
-        k = np.arange(0, int(np.floor(t[-1] / ts + 1e-9)) + 1)
-        idx = np.unique(np.clip(np.searchsorted(t, k * ts - 1e-9 * ts), 0, len(t) - 1))
-    else:
-        idx = np.arange(len(t))
-    if idx.size > _CHART_MAX_POINTS:
-        idx = idx[:: int(np.ceil(idx.size / _CHART_MAX_POINTS))]
-
-    def col(i):
-        return [float(f"{x:.4g}") for x in rows[idx, i]]
-
-    return {"run": name, "Ts_s": ts, "t": [float(f"{x:.6g}") for x in t[idx]],
-            "panels": [{"label": "motor voltage V (V)", "step": bool(ts), "series": [col(i) for i in v_cols]},
-                       {"label": "tracking error q_d - q (rad)", "step": False, "series": [col(i) for i in e_cols]}]}
-
-
+# ----------------------------------------------------------------------------- dfl reproduce
 def _manifest(directory: Path) -> dict:
     return read_manifest(directory) or {}
 
@@ -540,87 +215,6 @@ def report_context(summary: dict, directory) -> dict:
         "warnings": list(design.get("warnings") or []),
         "units": summary.get("units") or {},
     }
-
-
-def _sensitivity_table(cells: list, horizons) -> dict | None:
-    """Perturbation x design rows, each delay at both horizons (``summary.json["sensitivity"]`` cells)."""
-    if not cells:
-        return None
-    delays = sorted({int(c.get("delay_samples", 0)) for c in cells})
-    T, TL = (f"{horizons[0]:g} s", f"{horizons[1]:g} s") if horizons else ("paper's horizon", "long horizon")
-    rows, index = [], {}
-    for c in cells:
-        key = (c.get("label") or c.get("perturbation"), c.get("design"))
-        if key not in index:
-            index[key] = {"label": key[0], "design": key[1], "cells": {}}
-            rows.append(index[key])
-        index[key]["cells"][int(c.get("delay_samples", 0))] = c
-
-    def text(err, sat, verdict, reason):
-        if err is None:
-            return {"text": "diverged", "verdict": verdict or "diverged", "cls": "bad", "reason": reason or ""}
-        return {"text": f"{1e3 * err:.3g} mrad, {100 * (sat or 0.0):.0f} % sat", "verdict": verdict or "",
-                "cls": verdict_class(verdict), "reason": reason or ""}
-
-    out = []
-    for r in rows:
-        entries = []
-        for d in delays:
-            c = r["cells"].get(d)
-            if c is None:
-                entries += [None, None]
-                continue
-            entries.append(text(c.get("max_abs_error_rad"), c.get("saturated_fraction"), c.get("verdict"),
-                                c.get("reason")))
-            entries.append(text(c.get("max_abs_error_long_rad"), c.get("saturated_fraction_long"),
-                                c.get("verdict_long"), c.get("reason_long")))
-        out.append({"label": r["label"], "design": r["design"], "entries": entries})
-    head = [f"delay {d}: {h}" for d in delays for h in (T, TL)]
-    return {"head": head, "rows": out}
-
-
-def _inductance(data) -> dict | None:
-    """The armature-inductance findings (``summary.json["inductance"]``) as table rows."""
-    if not isinstance(data, dict) or not data.get("runs"):
-        return None
-    taus = data.get("L_over_R_s") or []
-    runs = []
-    for name, r in data["runs"].items():
-        with_l = any(r.get("L_H") or [])
-        runs.append({"method": r.get("method", name),
-                     "L": f"L/R = {1e3 * max(taus):.3g} ms" if with_l and taus else "0",
-                     "error": _num(max(r.get("max_error_rad") or [0.0]), ".4g"),
-                     "current": _num(max(r.get("peak_current_A") or [0.0]), ".4g"),
-                     "verdict": r.get("verdict", ""), "verdict_class": verdict_class(r.get("verdict")),
-                     "rho": _num(r.get("spectral_radius"), ".4f")})
-    methods = list(data.get("spectral_radius") or {})
-    sweep = [{"tau": _num(1e3 * 0.0, ".3g"),
-              "radii": [_num(data["spectral_radius"][m].get("without_L"), ".4f") for m in methods],
-              "error": "", "justified": ""}]
-    for r in data.get("sweep") or []:
-        sweep.append({"tau": _num(1e3 * float(r["L_over_R_s"]), ".3g"),
-                      "radii": [_num((r.get("spectral_radius") or {}).get(m), ".4f") for m in methods],
-                      "error": _num(r.get("stable_run_max_error_rad"), ".4g"),
-                      "justified": "yes" if r.get("justified") else "no"})
-    return {"statement": data.get("statement", ""), "runs": runs, "methods": methods, "sweep": sweep,
-            "source": data.get("source", "")}
-
-
-def _stability_class(verdict: str) -> str:
-    v = (verdict or "").lower()
-    if v.startswith("unstable"):
-        return "bad"
-    if v.startswith("marginally"):
-        return "warn"
-    return "good" if v.startswith("asymptotically") else "none"
-
-
-def _provenance_kind(label: str) -> str:
-    v = (label or "").lower()
-    for kind in ("assumed", "derived", "sourced"):
-        if kind in v:
-            return kind
-    return "sourced" if v else "derived"
 
 
 # ----------------------------------------------------------------------------- dfl compare

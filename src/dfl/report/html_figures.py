@@ -1,0 +1,101 @@
+"""The figures of an output directory, embedded in its page, and the data of the interactive chart.
+
+PNG figures become data URIs, SVG figures are inlined (without their XML prolog);
+:func:`_chart_data` reads the Tustin run's voltages and errors at its sampling
+instants from its CSV for the zoomable chart.
+"""
+
+from __future__ import annotations
+
+import base64
+import re
+from pathlib import Path
+
+import numpy as np
+
+__all__: list[str] = []
+
+#: The figures that show the key finding (the growing voltage chatter of the Tustin loop on the driven arm):
+#: the chatter (over the long horizon when there is one, else at the paper's) and the pole outside the circle.
+_KEY_FIGURES = (("fig14_long_horizon.png", "fig09_motor_voltages.png"), ("fig13_z_plane.png",))
+_FIGURE_SUFFIXES = (".png", ".svg")
+
+
+def _figures(summary: dict, directory: Path, prefix: str = "fig") -> list[dict]:
+    captions = dict(summary.get("figures") or {})
+    if not captions:   # a summary.json written before captions were stored: the short descriptions
+        try:
+            from .reproduce import FIGURE_FILES
+            captions = {k: f"{v[:1].upper()}{v[1:]}." for k, v in FIGURE_FILES.items()}
+        except ImportError:  # pragma: no cover
+            captions = {}
+    names = [n for n in captions if (directory / n).is_file()]
+    names += sorted(p.name for p in directory.iterdir()
+                    if p.suffix in _FIGURE_SUFFIXES and p.name.startswith(prefix) and p.name not in captions)
+    figures = []
+    for i, name in enumerate(names, start=1):
+        path = directory / name
+        fig = {"name": name, "id": name, "n": i, "caption": captions.get(name, ""),
+               "title": _figure_title(name), "svg": "", "src": ""}
+        if path.suffix == ".svg":
+            text = path.read_text(encoding="utf-8")
+            fig["svg"] = re.sub(r"^\s*<\?xml[^>]*\?>\s*(<!DOCTYPE[^>]*>\s*)?", "", text)
+        else:
+            fig["src"] = "data:image/png;base64," + base64.b64encode(path.read_bytes()).decode("ascii")
+        figures.append(fig)
+    return figures
+
+
+def _figure_title(name: str) -> str:
+    m = re.match(r"fig(\d+)_(.*)\.\w+$", name)
+    if not m:
+        return name
+    return f"Fig. {int(m.group(1))}: " + m.group(2).replace("_", " ")
+
+
+#: Runs whose voltages and errors the page plots interactively, the first one found in the directory.
+_CHART_RUNS = ("digital_tustin_long", "digital_tustin")
+
+#: At most this many points per curve in the interactive chart (the page stays small).
+_CHART_MAX_POINTS = 4000
+
+
+def _chart_data(summary: dict, directory: Path) -> dict | None:
+    """Voltages and errors of the Tustin run at its sampling instants, from its CSV, for the zoomable chart."""
+    import csv
+
+    runs = summary.get("runs") or {}
+    for name in _CHART_RUNS:
+        path = directory / f"timeseries_{name}.csv"
+        if name in runs and path.is_file():
+            break
+    else:
+        return None
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            reader = csv.reader(fh)
+            header = next(reader)
+            rows = np.array([[float(x) for x in row] for row in reader if row], dtype=float)
+    except (OSError, ValueError, StopIteration, UnicodeDecodeError):
+        return None
+    v_cols = [i for i, h in enumerate(header) if re.fullmatch(r"V\d+_V", h)]
+    e_cols = [i for i, h in enumerate(header) if re.fullmatch(r"error\d+_rad", h)]
+    if rows.ndim != 2 or rows.shape[0] < 2 or not v_cols or header[0] != "t_s":
+        return None
+    t = rows[:, 0]
+    ts = runs[name].get("Ts_s")
+    if ts:   # the held voltage is constant over a sample: one point per sample shows every step
+        k = np.arange(0, int(np.floor(t[-1] / ts + 1e-9)) + 1)
+        idx = np.unique(np.clip(np.searchsorted(t, k * ts - 1e-9 * ts), 0, len(t) - 1))
+    else:
+        idx = np.arange(len(t))
+    if idx.size > _CHART_MAX_POINTS:
+        idx = idx[:: int(np.ceil(idx.size / _CHART_MAX_POINTS))]
+
+    def col(i):
+        return [float(f"{x:.4g}") for x in rows[idx, i]]
+
+    return {"run": name, "Ts_s": ts, "t": [float(f"{x:.6g}") for x in t[idx]],
+            "panels": [{"label": "motor voltage V (V)", "step": bool(ts), "series": [col(i) for i in v_cols]},
+                       {"label": "tracking error q_d - q (rad)", "step": False, "series": [col(i) for i in e_cols]}]}
+
