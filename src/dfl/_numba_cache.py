@@ -37,8 +37,8 @@ def configure() -> str:
 
     ``NUMBA_CACHE_DIR`` (or a ``numba.config.CACHE_DIR`` set by the caller) is kept as it
     is; otherwise :func:`default_cache_dir`. Must run before the ``@njit(cache=True)``
-    decorators of :mod:`dfl.models.compiled` and :mod:`dfl.simulate.kernels`, which is
-    why both call it at import.
+    decorators of :mod:`dfl.models.rigid_body` (the kernels of :mod:`dfl.models.compiled`) and
+    :mod:`dfl.simulate.kernels`, which is why both call it at import.
     """
     import numba
 
@@ -52,8 +52,9 @@ def drop_stale_cache(dispatcher, stem: str, sources) -> None:
     """Delete module ``stem``'s numba cache when one of ``sources`` changed since it was written.
 
     numba checks a cached function against its own source file only. dfl's compiled
-    loops call (and inline) code of other modules -- the simulation kernels the rigid-body
-    kernels of ``dfl.models.compiled``, the inductance loops and the sweep's batch loop the
+    loops call (and inline) code of other modules -- the rigid-body kernels each other's
+    (``dfl.models.rigid_body``), the simulation kernels the rigid-body kernels (all of
+    ``dfl.models.compiled.SOURCES``), the inductance loops and the sweep's batch loop the
     simulation kernels -- so an edit there (a new workspace layout, say) would leave stale
     machine code that writes past its buffers. A stamp of the sources' content next to the
     cache (``dfl_<stem>.sources.sha256``) decides; deleting the files makes numba compile
