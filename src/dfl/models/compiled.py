@@ -36,7 +36,7 @@ computeGeneralizedGravity``, ``mass_matrix = crba`` symmetrised,
 
 Kernels (all ``@numba.njit(cache=True)``, no fastmath)
 ------------------------------------------------------
-``args = params.kernel_args()`` is the tuple
+``args = params.kernel_args()`` is the named tuple :class:`ChainArgs`
 
     (parent, placement_rotation, placement_translation, axis, mass, com,
      inertia_com, gravity, work)
@@ -74,6 +74,7 @@ The module-level names ``rnea``, ``mass_matrix``, ``bias``, ``gravity`` and
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -85,6 +86,7 @@ _configure_numba_cache()   # before the @njit(cache=True) decorators below
 __all__ = [
     "WORK_COLUMNS",
     "ChainParameters",
+    "ChainArgs",
     "CompiledChain",
     "make_workspace",
     "rnea_kernel",
@@ -141,9 +143,23 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
-# The kernel_args() tuple, nine arrays; its fixed length lets mypy check ``kernel(*args, q, ..., out)``.
-_KernelArgs = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-                    np.ndarray]
+class ChainArgs(NamedTuple):
+    """The arrays of the ``*_kernel`` functions (:meth:`ChainParameters.kernel_args`), in z-aligned joint frames.
+
+    A tuple (``kernel(*args, q, ..., out)`` unpacks it; numba compiles the named fields at no
+    run-time cost). Shapes for ``n`` joints; see :class:`ChainParameters` for the first eight.
+    """
+
+    parent: np.ndarray                 #: (n,) int64
+    placement_rotation: np.ndarray     #: (n, 3, 3)
+    placement_translation: np.ndarray  #: (n, 3) [m]
+    axis: np.ndarray                   #: (n, 3), every row e_z
+    mass: np.ndarray                   #: (n,) [kg]
+    com: np.ndarray                    #: (n, 3) [m]
+    inertia_com: np.ndarray            #: (n, 3, 3) [kg m^2]
+    gravity: np.ndarray                #: (3,) [m/s^2]
+    work: np.ndarray                   #: (n, WORK_COLUMNS + n) scratch, one per thread
+
 
 
 @dataclass(frozen=True, eq=False)
@@ -253,7 +269,7 @@ class ChainParameters:
         """A fresh kernel workspace, shape ``(n, WORK_COLUMNS + n)``."""
         return make_workspace(self.n)
 
-    def kernel_args(self) -> _KernelArgs:
+    def kernel_args(self) -> ChainArgs:
         """``(parent, placement_rotation, placement_translation, axis, mass, com,
         inertia_com, gravity, work)`` for the ``*_kernel`` functions.
 
@@ -262,7 +278,7 @@ class ChainParameters:
         tuple once, outside hot loops, and use one tuple per thread.
         """
         z = self.z_aligned()
-        return (
+        return ChainArgs(
             z.parent,
             z.placement_rotation,
             z.placement_translation,
