@@ -8,7 +8,7 @@ from scipy.integrate import solve_ivp
 
 import dfl
 from dfl.models import compiled as C
-from dfl.simulate import engine, kernels
+from dfl.simulate import bundles, engine, kernels
 
 
 # ------------------------------------------------------------------ DOP853 tableau
@@ -39,25 +39,23 @@ def puma():
 
 def _fixed_steps(puma, x0, V, T, N, use_if):
     """N fixed DOP853 steps of T/N through kernels._dop853_step (the integrator's own step)."""
-    P = engine._plant_bundle(puma)
-    S = engine._scratch(6)
-    K, W2, f = np.zeros((13, 12)), np.zeros((8, 12)), np.zeros(12)
-    IF = engine._if_buffers(6)
-    stats = np.zeros(3, np.int64)
-    x = x0.copy()
+    dyn = bundles.Dynamics(engine._plant_bundle(puma), V, engine._scratch(6))
+    P, S = dyn.plant, dyn.scratch
+    it = bundles.integrator(x0.copy(), 1e-8, 1e-8)
+    IF = bundles.exponential_integrator(6, use_if)
     h = T / N
     for k in range(N):
-        kernels._rhs(k * h, x, P, None, V, S, f)
+        kernels._rhs(k * h, it.x, dyn, None, it.f)
         if use_if:
-            S[8][:] = x[:6]
-            S[9][:] = x[6:]
-            assert kernels._plant_factor(P, S[8], S[9], S[0], S[1], S[10])
-            kernels._damping_modes(S[0], P[10], IF)
-            IF[5][1] = 0.0  # the modes changed: rebuild the phi table
-        err, ok = kernels._dop853_step(k * h, x, f, h, IF, use_if, P, None, V, S, K, W2, 1e-8, 1e-8, stats)
+            S.q[:] = it.x[:6]
+            S.qd[:] = it.x[6:]
+            assert kernels._plant_factor(P, S)
+            kernels._damping_modes(S.inertia, P.reflected_damping, IF)
+            IF.phi_key[1] = 0.0  # the modes changed: rebuild the phi table
+        err, ok = kernels._dop853_step(k * h, h, dyn, None, IF, it)
         assert ok and np.isfinite(err)
-        x = W2[1].copy()
-    return x
+        it.x[:] = it.x_new
+    return it.x.copy()
 
 
 @pytest.mark.parametrize("use_if", [False, True])
@@ -195,7 +193,7 @@ def _plant_acc(P, q=Q, qd=None, V=None):
     qd = np.array([0.004, -0.004, 0.03, -0.03, 0.0, 0.5]) if qd is None else qd
     V = np.array([5.0, 20.0, 3.0, 1.0, -1.0, 0.5]) if V is None else V
     out = np.empty(6)
-    assert kernels.plant_acceleration(P, q, qd, V, out)
+    assert kernels.plant_acceleration(bundles.PlantBundle._make(P), q, qd, V, out)
     return out
 
 
@@ -229,9 +227,8 @@ def test_every_input_changes_integrate_held():
 
     def run(x0, V, t1, use_if):
         x = x0.copy()
-        st = kernels.integrate_held(P, x, V, 0.0, t1, 1e-10, 1e-12, use_if, engine._scratch(6), np.zeros((13, 12)),
-                                    np.zeros((8, 12)), np.zeros(12), engine._if_buffers(6), np.zeros(2),
-                                    np.zeros(3, np.int64), np.zeros(4, np.int64), np.zeros(1))
+        st = kernels.integrate_held(0.0, t1, bundles.Dynamics(P, V, engine._scratch(6)),
+                                    bundles.integrator(x, 1e-10, 1e-12), bundles.exponential_integrator(6, use_if))
         assert st == 0
         return x
 

@@ -287,7 +287,7 @@ def test_integrator_alone_against_scipy(puma, use_if):
     Plant.state_derivative, over 0.3 s (30 sample intervals' worth) from a moving state."""
     from scipy.integrate import solve_ivp
 
-    from dfl.simulate import engine, kernels
+    from dfl.simulate import bundles, engine, kernels
 
     P = engine._plant_bundle(puma)
     S = engine._scratch(6)
@@ -296,10 +296,8 @@ def test_integrator_alone_against_scipy(puma, use_if):
     ref = solve_ivp(lambda t, y: puma.state_derivative(y, V), (0, 0.3), x, method="DOP853", rtol=1e-13,
                     atol=1e-13).y[:, -1]
     out = x.copy()
-    stats = np.zeros(3, np.int64)
-    st = kernels.integrate_held(P, out, V, 0.0, 0.3, 1e-10, 1e-12, use_if, S, np.zeros((13, 12)),
-                                np.zeros((8, 12)), np.zeros(12), engine._if_buffers(6), np.zeros(2), stats,
-                                np.zeros(4, np.int64), np.zeros(1))
+    st = kernels.integrate_held(0.0, 0.3, bundles.Dynamics(P, V, S), bundles.integrator(out, 1e-10, 1e-12),
+                                bundles.exponential_integrator(6, use_if))
     assert st == 0
     assert np.abs(out[:6] - ref[:6]).max() <= 1e-10
     assert np.abs(out[6:] - ref[6:]).max() <= 1e-9
@@ -310,7 +308,7 @@ def test_restart_tries_the_whole_interval_when_the_proposal_is_close(puma, propo
     """After a voltage jump the first step is the one proposed after the previous interval's
     first step, or the whole interval when that proposal is >= 0.9 of it (a predicted scaled
     error <= 1): one 10 ms step instead of two for a smooth held-voltage interval."""
-    from dfl.simulate import engine, kernels
+    from dfl.simulate import bundles, engine, kernels
 
     P = engine._plant_bundle(puma)
     x = np.concatenate([np.full(6, 0.3), np.full(6, 0.1)])
@@ -318,9 +316,9 @@ def test_restart_tries_the_whole_interval_when_the_proposal_is_close(puma, propo
     stats = np.zeros(3, np.int64)
     hstate = np.array([0.0, proposal * 0.01])
     out = x.copy()
-    st = kernels.integrate_held(P, out, V, 0.0, 0.01, 1e-10, 1e-12, True, engine._scratch(6), np.zeros((13, 12)),
-                                np.zeros((8, 12)), np.zeros(12), engine._if_buffers(6), hstate, stats,
-                                np.zeros(4, np.int64), np.zeros(1))
+    it = bundles.integrator(out, 1e-10, 1e-12)._replace(step_proposals=hstate, counters=stats)
+    st = kernels.integrate_held(0.0, 0.01, bundles.Dynamics(P, V, engine._scratch(6)), it,
+                                bundles.exponential_integrator(6, True))
     assert st == 0
     assert stats[1] == steps and stats[2] == 0
 

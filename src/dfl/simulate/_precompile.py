@@ -57,24 +57,18 @@ def compile_plant_side(plant, model):
 
     A generator: it pauses once, when the right-hand side is compiled (the handshake's signal).
     """
+    from . import bundles as b
     from . import engine as e
     from . import kernels as k
 
     n, P, _, S = _bundles(plant, model)
-    x = np.zeros(2 * n)
-    f = np.zeros(2 * n)
-    Vh = np.zeros(n)
-    k._rhs(0.0, x, P, None, Vh, S, f)
+    dyn = b.Dynamics(P, np.zeros(n), S)
+    # tolerances and bounds are float64 in the loop too
+    it = b.integrator(np.zeros(2 * n), e.DEFAULT_RTOL, e.DEFAULT_ATOL, e.DEFAULT_Q_BOUND, e.DEFAULT_QD_BOUND)
+    k._rhs(0.0, it.x, dyn, None, it.f)
     yield
-    Kst = np.zeros((13, 2 * n))
-    W2, IF = np.zeros((8, 2 * n)), e._if_buffers(n)
-    stats = np.zeros(3, dtype=np.int64)
-    info = np.zeros(4, dtype=np.int64)
-    finfo = np.zeros(1)
-    hstate = np.zeros(2)
-    # span 0 returns at once: the call only compiles (tolerances and bounds are float64 in the loop too)
-    k._integrate(0.0, 0.0, x, f, hstate, True, IF, True, P, None, Vh, S, Kst, W2, e.DEFAULT_RTOL, e.DEFAULT_ATOL,
-                 e.DEFAULT_Q_BOUND, e.DEFAULT_QD_BOUND, stats, info, finfo)
+    # span 0 returns at once: the call only compiles
+    k._integrate(0.0, 0.0, True, dyn, None, b.exponential_integrator(n), it)
 
 
 def compile_dynamics_side(plant, model) -> None:
@@ -83,18 +77,19 @@ def compile_dynamics_side(plant, model) -> None:
 
     n, _, C, S = _bundles(plant, model)
     q = np.zeros(n)
-    k._model_torque(C, q, q, q, S[11], S[12], S[3])
+    k._model_torque(C, q, q, q, S.model_inertia, S.model_bias, S.u)
 
 
 def compile_continuous_law(plant, model, trajectory) -> None:
     """The continuous loop's control law and trajectory evaluation (no ABA needed: fills the wait)."""
+    from . import bundles as b
     from . import kernels as k
 
     n, _, C, S = _bundles(plant, model)
     q = np.zeros(n)
     Vmax = np.array(plant.motors.V_max, dtype=float)
-    k._continuous_law(0.0, q, q, C, trajectory.kernel_spec(), q.copy(), q.copy(), Vmax, True, S, np.zeros(n),
-                      np.zeros(n))
+    law = b.ContinuousLaw(C, trajectory.kernel_spec(), q.copy(), q.copy(), Vmax, True)
+    k._continuous_law(0.0, q, q, law, S, np.zeros(n), np.zeros(n))
 
 
 def _wait_line(stream, expected: str, timeout: float) -> bool:

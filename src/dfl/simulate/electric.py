@@ -47,6 +47,7 @@ import numba
 import numpy as np
 
 from ..models.compiled import _aba_core, _joint_rotations
+from .bundles import ContinuousLaw
 from .kernels import (
     _A,
     _continuous_law,
@@ -477,7 +478,7 @@ def _rhs_law(t, x, P, E, C, Tr, Kp, Kd, Vmax, sat_on, S, V, Vc, tr, tau, out):
     for i in range(n):
         q[i] = x[i]
         qd[i] = x[n + i]
-    _continuous_law(t, q, qd, C, Tr, Kp, Kd, Vmax, sat_on, S, V, Vc)
+    _continuous_law(t, q, qd, ContinuousLaw(C, Tr, Kp, Kd, Vmax, sat_on), S, V, Vc)
     return rhs_electric(x, P, E, V, tr, tau, out)
 
 

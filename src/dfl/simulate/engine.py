@@ -12,13 +12,16 @@ Two entry points:
     optional computation delay; the plant is integrated between samples with the
     held voltage.
 
-Both run on one of two backends:
+Each checks its arguments, describes the run (:class:`~dfl.simulate.runs.DigitalRun`,
+:class:`~dfl.simulate.runs.ContinuousRun`) and hands it to one of two backends, selected
+by name (module ``dfl.simulate.backend_<name>``, functions ``run_digital`` and
+``run_continuous``):
 
-``backend="compiled"`` (default)
+``backend="compiled"`` (default, :mod:`dfl.simulate.backend_compiled`)
     The whole loop runs in numba (:mod:`dfl.simulate.kernels`): rigid-body
     dynamics from :mod:`dfl.models.compiled`, an adaptive DOP853 integrator,
     restarted at each sample instant (the voltage is discontinuous there).
-``backend="reference"``
+``backend="reference"`` (:mod:`dfl.simulate.backend_reference`)
     Readable and slow: the pinocchio-based :class:`~dfl.models.plant.Plant`
     (``Plant.state_derivative``), the Python laws of :mod:`dfl.control.laws`, and
     ``scipy.integrate.solve_ivp(method="DOP853")`` between samples. Used by the
@@ -36,21 +39,16 @@ link masses, payload, motor constants) and :func:`double_integrator_plant`
 from __future__ import annotations
 
 import math
-import time as _time
 from numbers import Integral
 
 import numpy as np
 
 from .._validation import as_per_joint, as_vector, check_scalar
-from ..control.laws import (
-    VELOCITY_ESTIMATES,
-    ComputedTorqueLaw,
-    DigitalComputedTorqueLaw,
-    encoder_resolution,
-)
+from ..control.laws import VELOCITY_ESTIMATES, DigitalComputedTorqueLaw, encoder_resolution
 from ..models.plant import Plant
-from . import kernels as _k
-from .results import SimulationDiverged, SimulationResult
+from . import bundles as _bundles
+from .results import SimulationResult
+from .runs import ContinuousRun, DigitalRun, diverged, post_process
 from .trajectories import Trajectory, check_limits
 
 __all__ = [
@@ -80,9 +78,6 @@ DEFAULT_Q_BOUND = 1e3
 DEFAULT_QD_BOUND = 1e4
 #: Motor parameters :func:`mismatched_plant` can scale.
 MOTOR_SCALE_KEYS = ("Jm", "bm", "kb", "km", "R", "r", "V_max", "coulomb_pos", "coulomb_neg")
-
-_PROGRESS_CHUNKS = 50
-
 
 # =========================================================================== plants
 def double_integrator_plant(n_joints: int = 6, V_max: float = 1e9) -> Plant:
@@ -234,63 +229,19 @@ def _check_common(plant, trajectory, duration, x0, rtol, atol, controller_plant,
 
 
 # =========================================================================== kernel bundles
-def _chain_args(plant: Plant) -> tuple:
-    return plant.arm.chain_parameters().kernel_args()
+# the builders of dfl.simulate.bundles under the names sampled.py and the tests use
+_controller_bundle = _bundles.controller_model
+_plant_bundle = _bundles.plant_bundle
+_scratch = _bundles.scratch
+_post_process = post_process
+_diverged = diverged
 
 
-def _controller_bundle(plant: Plant) -> tuple:
-    m = plant.motors
-    return _chain_args(plant) + (
-        np.array(m.reflected_inertia, dtype=float),
-        np.array(m.reflected_damping, dtype=float),
-        np.array(m.voltage_gain, dtype=float),
-    )
+def _backend(name: str):
+    """The backend module called ``name`` (one of :data:`BACKENDS`), imported on first use."""
+    import importlib
 
-
-def _plant_bundle(plant: Plant) -> tuple:
-    """The controller bundle plus the Coulomb friction the plant alone has."""
-    m = plant.motors
-    return _controller_bundle(plant) + (
-        np.array(m.coulomb_pos / m.r, dtype=float),
-        np.array(m.coulomb_neg / m.r, dtype=float),
-        float(plant.coulomb_velocity_band),
-    )
-
-
-def _scratch(n: int) -> tuple:
-    return ((np.zeros((n, n)),) + tuple(np.zeros(n) for _ in range(10))
-            + (np.zeros((n, n)), np.zeros(n), np.zeros(n), np.zeros(4 * n)))
-
-
-def _if_buffers(n: int) -> tuple:
-    """(lam, Tm, Tinv, qref, phi table, table key) of the exponential integrator
-    (``qref[n] == 0``: not built yet; see kernels._dop853_step)."""
-    return (np.zeros(n), np.eye(n), np.eye(n), np.zeros(n + 1), np.zeros((13, 4, n)), np.zeros(2))
-
-
-def _post_process(plant: Plant, trajectory: Trajectory, t, q, qd, qdd, V):
-    """Trajectory, error, u and tau_l on the output grid (vectorised Plant.load_torque)."""
-    q_d, qd_d, qdd_d = trajectory.evaluate(t)
-    m = plant.motors
-    u = V * m.voltage_gain[None, :]
-    fric = m.coulomb_torque(qd, plant.coulomb_velocity_band) if m.has_coulomb else 0.0
-    tau_l = u - m.reflected_inertia[None, :] * qdd - m.reflected_damping[None, :] * qd - fric
-    return q_d, qd_d, qdd_d, q_d - q, u, tau_l
-
-
-def _diverged(kind, status, t_fail, joint, x_last, n, q_bound, qd_bound, partial):
-    if joint is None or joint < 0:
-        qd = np.abs(np.nan_to_num(x_last[n:], nan=np.inf))
-        joint = int(np.argmax(qd)) if qd.size else 0
-    reason = _k.STATUS_TEXT.get(status, f"status {status}")
-    if status == _k.STATUS_Q_BOUND:
-        reason += f" {q_bound:g} rad"
-    elif status == _k.STATUS_QD_BOUND:
-        reason += f" {qd_bound:g} rad/s"
-    last = partial.t[-1] if partial is not None and partial.t.size else float("nan")
-    msg = (f"{kind} simulation diverged at t = {t_fail:.6g} s, joint {joint + 1}: {reason}. "
-           f"The partial result (up to t = {last:.6g} s) is attached as .partial_result")
-    return SimulationDiverged(msg, time=t_fail, joint=joint + 1, reason=reason, partial_result=partial)
+    return importlib.import_module(f".backend_{name}", __package__)
 
 
 # =========================================================================== continuous
@@ -366,119 +317,15 @@ def simulate_continuous(plant: Plant, gains, trajectory: Trajectory, duration: f
         raise ValueError(f"saturate must be True or False, got {saturate!r}")
     n_pts = max(2, int(round(T / dt)) + 1)
     t_out = np.linspace(0.0, T, n_pts)
-    Vmax = np.array(plant.motors.V_max, dtype=float)
     Kp = np.array(gains.Kp, dtype=float)
     Kd = np.array(gains.Kd, dtype=float)
-    wall0 = _time.perf_counter()
     meta = {"plant": plant.name, "controller_model": cp.name, "model_mismatch": cp is not plant,
             "saturate": bool(saturate), "rtol": rtol, "atol": atol, "backend": backend,
             "output_dt_s": dt, "x0": x0.tolist(), "Kp": Kp.tolist(), "Kd": Kd.tolist()}
-
-    if plant.motors.has_inductance:
-        # the armature currents are states: dfl.simulate.electric.continuous_run_electric
-        from .sampled import simulate_continuous_electric
-
-        res = simulate_continuous_electric(plant, gains, trajectory, t_out, controller_plant=cp, x0=x0,
-                                           saturate=bool(saturate), rtol=rtol, atol=atol, q_bound=qb, qd_bound=qdb,
-                                           meta=meta)
-        if progress is not None:
-            progress(1.0)
-        return res
-    if backend == "compiled":
-        P = _plant_bundle(plant)
-        C = _controller_bundle(cp)
-        Tr = trajectory.kernel_spec()
-        S = _scratch(n)
-        K = np.zeros((13, 2 * n))
-        W2, f = np.zeros((8, 2 * n)), np.zeros(2 * n)
-        Vh, Vc = np.zeros(n), np.zeros(n)
-        X = np.zeros((n_pts, 2 * n))
-        QDD = np.zeros((n_pts, n))
-        Vo = np.zeros((n_pts, n))
-        Vco = np.zeros((n_pts, n))
-        stats = np.zeros(3, dtype=np.int64)
-        info = np.zeros(4, dtype=np.int64)
-        finfo = np.zeros(1)
-        hstate = np.zeros(2)
-        x = x0.copy()
-        chunk = n_pts if progress is None else max(1, math.ceil(n_pts / _PROGRESS_CHUNKS))
-        status = 0
-        done = 0
-        for i0 in range(0, n_pts, chunk):
-            i1 = min(n_pts, i0 + chunk)
-            status = _k.continuous_run(i0, i1, t_out, P, C, Tr, Kp, Kd, Vmax, bool(saturate), rtol, atol, qb, qdb,
-                                       x, hstate, S, K, W2, f, Vh, Vc, X, QDD, Vo, Vco, stats, info, finfo)
-            done = int(info[3])
-            if status != 0:
-                break
-            if progress is not None:
-                progress(i1 / n_pts)
-        meta.update(n_rhs_evaluations=int(stats[0]), n_steps=int(stats[1]), n_rejected_steps=int(stats[2]))
-        meta["wall_time_s"] = _time.perf_counter() - wall0
-
-        def build(k):
-            tt = t_out[:k]
-            q, qd = X[:k, :n], X[:k, n:]
-            q_d, qd_d, qdd_d, err, u, tau_l = _post_process(plant, trajectory, tt, q, qd, QDD[:k], Vo[:k])
-            return SimulationResult(t=tt, q=q, qd=qd, qdd=QDD[:k], q_d=q_d, qd_d=qd_d, qdd_d=qdd_d, error=err,
-                                    V=Vo[:k], u=u, tau_l=tau_l, saturated=np.abs(Vco[:k]) > Vmax[None, :],
-                                    kind="continuous", metadata=dict(meta))
-
-        if status != 0:
-            raise _diverged("continuous", status, float(finfo[0]), int(info[1]), x, n, qb, qdb, build(done))
-        return build(n_pts)
-
-    # ---------------- reference backend: pinocchio + scipy DOP853
-    from scipy.integrate import solve_ivp
-
-    law = ComputedTorqueLaw(gains=gains, model=cp, V_max=Vmax if saturate else None, V_max_flag=Vmax)
-    nfev = [0]
-
-    def rhs(t, x):
-        nfev[0] += 1
-        q, qd = x[:n], x[n:]
-        qdes, qddes, qdddes = trajectory.evaluate(np.array([t]))
-        out = law(q, qd, qdes[0], qddes[0], qdddes[0])
-        return plant.state_derivative(x, out.V)
-
-    def event_factory():
-        def ev(t, x):
-            if not np.all(np.isfinite(x)):
-                return -1.0
-            return min(qb - np.max(np.abs(x[:n])), qdb - np.max(np.abs(x[n:])))
-        setattr(ev, "terminal", True)  # solve_ivp reads the event's attribute; mypy has no function attributes
-        return ev
-
-    sol = solve_ivp(rhs, (0.0, T), x0, method="DOP853", rtol=rtol, atol=atol, t_eval=t_out, events=event_factory())
-    k = sol.t.size
-    X = sol.y.T
-    Vo = np.zeros((k, n))
-    Vco = np.zeros((k, n))
-    QDD = np.zeros((k, n))
-    qdes, qddes, qdddes = trajectory.evaluate(sol.t)
-    for i in range(k):
-        out = law(X[i, :n], X[i, n:], qdes[i], qddes[i], qdddes[i])
-        Vo[i], Vco[i] = out.V, out.V_command
-        QDD[i] = plant.acceleration(X[i, :n], X[i, n:], out.V)
-    if progress is not None:
-        progress(1.0)
-    meta.update(n_rhs_evaluations=nfev[0], n_steps=None, n_rejected_steps=None,
-                wall_time_s=_time.perf_counter() - wall0)
-    q, qd = X[:, :n], X[:, n:]
-    q_d, qd_d, qdd_d, err, u, tau_l = _post_process(plant, trajectory, sol.t, q, qd, QDD, Vo)
-    res = SimulationResult(t=sol.t, q=q, qd=qd, qdd=QDD, q_d=q_d, qd_d=qd_d, qdd_d=qdd_d, error=err, V=Vo, u=u,
-                           tau_l=tau_l, saturated=np.abs(Vco) > Vmax[None, :], kind="continuous", metadata=meta)
-    if sol.status != 0 or k < n_pts:
-        t_fail = float(sol.t_events[0][0]) if sol.t_events and len(sol.t_events[0]) else float(sol.t[-1] if k else 0)
-        xl = sol.y_events[0][0] if sol.t_events and len(sol.t_events[0]) else (X[-1] if k else x0)
-        if not np.all(np.isfinite(xl)):
-            status, joint = _k.STATUS_NONFINITE, int(np.argmax(~np.isfinite(xl)) % n)
-        elif qb - np.max(np.abs(xl[:n])) < qdb - np.max(np.abs(xl[n:])):   # the event sits on a bound
-            status, joint = _k.STATUS_Q_BOUND, int(np.argmax(np.abs(xl[:n])))
-        else:
-            status, joint = _k.STATUS_QD_BOUND, int(np.argmax(np.abs(xl[n:])))
-        raise _diverged("continuous", status, t_fail, joint, xl, n, qb, qdb, res)
-    return res
+    run = ContinuousRun(plant=plant, gains=gains, trajectory=trajectory, duration=T, x0=x0, controller_plant=cp,
+                        saturate=bool(saturate), rtol=rtol, atol=atol, q_bound=qb, qd_bound=qdb, progress=progress,
+                        t_out=t_out, V_max=np.array(plant.motors.V_max, dtype=float), Kp=Kp, Kd=Kd, meta=meta)
+    return _backend(backend).run_continuous(run)
 
 
 # =========================================================================== digital
@@ -606,39 +453,13 @@ def simulate_digital(plant: Plant, controller, gains, trajectory: Trajectory, du
         raise ValueError(f"integrator must be one of {list(INTEGRATORS)}, got {integrator!r}")
     qres = None if encoder_counts is None else encoder_resolution(plant.motors.r, encoder_counts)
     N = int(points_per_interval) if output == "dense" else 1
-    if plant.motors.has_inductance:
-        # the armature currents are states: the compiled loop of dfl.simulate.electric (the
-        # reference backend: the sampled-law loop of dfl.simulate.sampled)
-        from .sampled import simulate_digital_electric, simulate_sampled
-
-        if backend == "compiled":
-            res = simulate_digital_electric(plant, controller, cp, trajectory, T, x0=x0, delay_samples=d,
-                                            quantization=qres, velocity=velocity, saturate=bool(saturate),
-                                            rtol=rtol, atol=atol, q_bound=qb, qd_bound=qdb, points_per_interval=N)
-            res.metadata.update({"backend": "compiled (armature inductance: dfl.simulate.electric)",
-                                 "Kp": None if gains is None else np.asarray(gains.Kp).tolist(),
-                                 "Kd": None if gains is None else np.asarray(gains.Kd).tolist()})
-            if progress is not None:
-                progress(1.0)
-            return res
-        law = DigitalComputedTorqueLaw(controller=controller, model=cp, quantization=qres, velocity=velocity)
-        res = simulate_sampled(plant, law, trajectory, T, x0=x0, saturate=bool(saturate), delay_samples=d, rtol=rtol,
-                               atol=atol, check_joint_limits=False, q_bound=qb, qd_bound=qdb, points_per_interval=N)
-        res.metadata.update({"backend": f"{backend} (armature inductance: dfl.simulate.sampled)",
-                             "Kp": None if gains is None else np.asarray(gains.Kp).tolist(),
-                             "Kd": None if gains is None else np.asarray(gains.Kd).tolist()})
-        if progress is not None:
-            progress(1.0)
-        return res
     K = max(1, int(math.ceil(T / Ts - 1e-9)))
     t_samples = np.arange(K) * Ts
-    qd_s, qdd_s, qddd_s = trajectory.evaluate(t_samples)
+    q_d, qd_d, qdd_d = trajectory.evaluate(t_samples)
     Vmax = np.array(plant.motors.V_max, dtype=float)
     law = DigitalComputedTorqueLaw(controller=controller, model=cp, V_max=Vmax if saturate else None,
                                    V_max_flag=Vmax, delay_samples=d, quantization=qres, velocity=velocity)
-    V_hold, sat_hold = law.hold_voltage(x0[:n], x0[n:], qddd_s[0])
-    n_out = K * N + 1
-    wall0 = _time.perf_counter()
+    V_hold, sat_hold = law.hold_voltage(x0[:n], x0[n:], qdd_d[0])
     meta = {"plant": plant.name, "controller_model": cp.name, "model_mismatch": cp is not plant,
             "velocity": velocity, "encoder_counts": None if encoder_counts is None else np.broadcast_to(
                 np.asarray(encoder_counts, float), (n,)).tolist(),
@@ -649,140 +470,10 @@ def simulate_digital(plant: Plant, controller, gains, trajectory: Trajectory, du
             "controller_num": controller.num.tolist(), "controller_den": controller.den.tolist(),
             "Kp": None if gains is None else np.asarray(gains.Kp).tolist(),
             "Kd": None if gains is None else np.asarray(gains.Kd).tolist()}
-
-    S_arr = {name: np.zeros((K, n)) for name in ("Qm", "Qde", "Es", "Ws", "Vv", "Us", "Vcs", "Vks", "Vas")}
-    Sats = np.zeros((K, n), dtype=bool)
-    Aidx = np.zeros(K, dtype=np.int64)
-    Tout = np.zeros(n_out)
-    Xout = np.zeros((n_out, 2 * n))
-    QDD = np.zeros((n_out, n))
-    Vout = np.zeros((n_out, n))
-    Oidx = np.zeros(n_out, dtype=np.int64)
-
-    def build(n_done_out, k_done):
-        tt = Tout[:n_done_out]
-        q, qd = Xout[:n_done_out, :n], Xout[:n_done_out, n:]
-        Vo = Vout[:n_done_out]
-        q_d, qd_d, qdd_d, err, u, tau_l = _post_process(plant, trajectory, tt, q, qd, QDD[:n_done_out], Vo)
-        app = Aidx[Oidx[:n_done_out]]
-        sat_out = np.where((app >= 0)[:, None], Sats[np.maximum(app, 0)], sat_hold[None, :])
-        ks = slice(0, k_done)
-        return SimulationResult(
-            t=tt, q=q, qd=qd, qdd=QDD[:n_done_out], q_d=q_d, qd_d=qd_d, qdd_d=qdd_d, error=err, V=Vo, u=u,
-            tau_l=tau_l, saturated=sat_out, kind="digital", Ts=Ts, method=controller.method, delay_samples=d,
-            t_samples=t_samples[ks], q_measured_samples=S_arr["Qm"][ks], qd_estimate_samples=S_arr["Qde"][ks],
-            error_samples=S_arr["Es"][ks], compensator_output_samples=S_arr["Ws"][ks], v_samples=S_arr["Vv"][ks],
-            u_samples=S_arr["Us"][ks], V_command_samples=S_arr["Vcs"][ks], V_samples=S_arr["Vks"][ks],
-            V_applied_samples=S_arr["Vas"][ks], saturated_samples=Sats[ks], metadata=dict(meta))
-
-    if backend == "compiled":
-        P = _plant_bundle(plant)
-        C = _controller_bundle(cp)
-        num = np.ascontiguousarray(controller.num, dtype=float)
-        den = np.ascontiguousarray(controller.den, dtype=float)
-        m = num.shape[1]
-        E = np.zeros((n, m))
-        W = np.zeros((n, max(m - 1, 1)))
-        x = x0.copy()
-        qprev = law.measure(x0[:n])
-        qd0 = x0[n:].copy()
-        L = max(d, 1)
-        Vline = np.tile(V_hold, (L, 1))
-        Sline = np.tile(sat_hold, (L, 1))
-        Iline = np.full(L, -1, dtype=np.int64)
-        S = _scratch(n)
-        Kst = np.zeros((13, 2 * n))
-        W2, f, IF = np.zeros((8, 2 * n)), np.zeros(2 * n), _if_buffers(n)
-        Vh = np.zeros(n)
-        stats = np.zeros(3, dtype=np.int64)
-        info = np.zeros(4, dtype=np.int64)
-        finfo = np.zeros(1)
-        hstate = np.zeros(2)
-        qres_arr = np.zeros(n) if qres is None else np.array(qres, dtype=float)
-        # the controller may reuse the plant's last evaluation when it sees exactly the plant
-        reuse = cp is plant and qres is None and velocity == "sampled"
-        chunk = K if progress is None else max(1, math.ceil(K / _PROGRESS_CHUNKS))
-        status = 0
-        for k0 in range(0, K, chunk):
-            k1 = min(K, k0 + chunk)
-            status = _k.digital_run(
-                k0, k1, K, Ts, T, P, C, num, den, qd_s, qdd_s, qddd_s, d, qres_arr,
-                0 if velocity == "sampled" else 1, Vmax, bool(saturate), rtol, atol, qb, qdb, N, reuse,
-                integrator == "exponential", x, hstate, E, W, qprev, qd0, Vline, Sline, Iline, S, Kst, W2, f, IF,
-                Vh,
-                S_arr["Qm"], S_arr["Qde"], S_arr["Es"], S_arr["Ws"], S_arr["Vv"], S_arr["Us"], S_arr["Vcs"],
-                S_arr["Vks"], S_arr["Vas"], Sats, Aidx, Tout, Xout, QDD, Vout, Oidx, stats, info, finfo)
-            if status != 0:
-                break
-            if progress is not None:
-                progress(k1 / K)
-        meta.update(n_rhs_evaluations=int(stats[0]), n_steps=int(stats[1]), n_rejected_steps=int(stats[2]),
-                    wall_time_s=_time.perf_counter() - wall0)
-        if status != 0:
-            partial = build(int(info[3]), int(info[2]) + 1)
-            raise _diverged("digital", status, float(finfo[0]), int(info[1]), x, n, qb, qdb, partial)
-        return build(n_out, K)
-
-    # ---------------- reference backend: pinocchio Plant + Python law + scipy DOP853
-    from scipy.integrate import solve_ivp
-
-    state = law.new_state(x0, qddd_s[0])
-    x = x0.copy()
-    nfev = 0
-    o = 0
-    for k in range(K):
-        tk = k * Ts
-        span = T - tk if (k == K - 1 or (k + 1) * Ts > T) else Ts     # as in kernels.digital_run
-        tk1 = tk + span
-        so = law.step(state, x[:n], x[n:], qd_s[k], qdd_s[k], qddd_s[k])
-        for name, val in (("Qm", so.q_measured), ("Qde", so.qd_estimate), ("Es", so.error),
-                          ("Ws", so.compensator_output), ("Vv", so.v), ("Us", so.u), ("Vcs", so.V_command),
-                          ("Vks", so.V), ("Vas", so.V_applied)):
-            S_arr[name][k] = val
-        Sats[k] = so.saturated
-        Aidx[k] = so.applied_index
-        Va = so.V_applied
-        sub = tk + np.arange(N) * (span / N)
-        Tout[o], Xout[o], QDD[o], Vout[o], Oidx[o] = tk, x, plant.acceleration(x[:n], x[n:], Va), Va, k
-        o += 1
-
-        def rhs(t, y, Va=Va):
-            return plant.state_derivative(y, Va)
-
-        t_eval = np.append(sub[1:], tk1)
-        try:
-            sol = solve_ivp(rhs, (tk, tk1), x, method="DOP853", rtol=rtol, atol=atol, t_eval=t_eval)
-            ok = sol.status == 0
-        except ValueError:
-            ok, sol = False, None
-        nfev += 0 if sol is None else sol.nfev
-        if ok:
-            Y = sol.y.T
-            bad = ~np.all(np.isfinite(Y), axis=1) | (np.max(np.abs(Y[:, :n]), axis=1) > qb) | (
-                np.max(np.abs(Y[:, n:]), axis=1) > qdb)
-        if not ok or np.any(bad):
-            i = int(np.argmax(bad)) if ok else 0
-            xl = Y[i] if ok else x
-            t_fail = float(t_eval[i]) if ok else tk
-            if not np.all(np.isfinite(xl)):
-                status, joint = _k.STATUS_NONFINITE, int(np.argmax(~np.isfinite(xl)) % n)
-            elif np.max(np.abs(xl[:n])) > qb:
-                status, joint = _k.STATUS_Q_BOUND, int(np.argmax(np.abs(xl[:n])))
-            elif np.max(np.abs(xl[n:])) > qdb:
-                status, joint = _k.STATUS_QD_BOUND, int(np.argmax(np.abs(xl[n:])))
-            else:
-                status, joint = _k.STATUS_STEP_UNDERFLOW, -1
-            meta.update(n_rhs_evaluations=nfev, wall_time_s=_time.perf_counter() - wall0)
-            raise _diverged("digital", status, t_fail, joint, xl, n, qb, qdb, build(o, k + 1))
-        for i in range(N - 1):
-            x = Y[i]
-            Tout[o], Xout[o], QDD[o], Vout[o], Oidx[o] = sub[i + 1], x, plant.acceleration(x[:n], x[n:], Va), Va, k
-            o += 1
-        x = Y[-1].copy()
-        if progress is not None and (k + 1) % max(1, K // _PROGRESS_CHUNKS) == 0:
-            progress((k + 1) / K)
-    Tout[o], Xout[o], QDD[o], Vout[o], Oidx[o] = T, x, plant.acceleration(x[:n], x[n:], Va), Va, K - 1
-    if progress is not None:
-        progress(1.0)
-    meta.update(n_rhs_evaluations=nfev, n_steps=None, n_rejected_steps=None, wall_time_s=_time.perf_counter() - wall0)
-    return build(n_out, K)
+    run = DigitalRun(plant=plant, controller=controller, controller_plant=cp, gains=gains, trajectory=trajectory,
+                     duration=T, x0=x0, delay_samples=d, encoder_counts=encoder_counts, quantization=qres,
+                     velocity=velocity, saturate=bool(saturate), output=output, N=N, rtol=rtol, atol=atol,
+                     q_bound=qb, qd_bound=qdb, integrator=integrator, progress=progress, K=K, t_samples=t_samples,
+                     q_d=q_d, qd_d=qd_d, qdd_d=qdd_d, V_max=Vmax, law=law, V_hold=V_hold, sat_hold=sat_hold,
+                     meta=meta)
+    return _backend(backend).run_digital(run)

@@ -5,29 +5,25 @@ loops; :mod:`dfl.simulate.engine` builds the arrays once and calls
 :func:`digital_run` / :func:`continuous_run` (in chunks when a progress callback
 is given).
 
-Argument bundles (tuples of arrays, built by the engine)
---------------------------------------------------------
-``P`` (plant, 15 entries)
-    ``params.kernel_args()`` of :class:`dfl.models.compiled.ChainParameters`
-    (9 entries: 8 parameter arrays and the workspace), then ``Jr = Jm/r^2``
-    (kg*m^2), ``Dm = (bm + kb km/R)/r^2`` (N*m*s/rad), ``gain = km/(R r)``
-    (N*m/V), ``cpos = coulomb_pos/r``, ``cneg = coulomb_neg/r`` (N*m, joint
-    side), ``band`` (rad/s, float; 0: sign function).
-``C`` (controller model, 12 entries)
-    The same 9 chain entries of the controller's model, then its ``Jr``, ``Dm``, ``gain``.
-``T`` (trajectory, 7 entries, continuous runs only)
-    :meth:`dfl.simulate.trajectories.Trajectory.kernel_spec`.
-``law`` (the integrator's right-hand side)
-    ``None`` in the digital loop (the plant under the held voltage; numba removes the
-    law's branch at compile time, so the stages' right-hand side is small and inlined),
-    ``(C, T, Kp, Kd, Vmax, sat_on)`` in the continuous loop. Likewise ``IF = None`` (the
-    continuous loop) leaves the exponential integrator's code out.
-``S`` (scratch, 15 entries)
-    ``M`` (n, n) then ten (n,) vectors (at every sample instant of the digital loop
-    :func:`_plant_factor` puts the diagonal of ``D(q_k)`` in ``S[10]``, ``c + g`` in
-    ``S[1]`` and, in ``S[0]``, the upper triangle of ``D(q_k)`` and, below, its Cholesky
-    factor), then the controller's ``M`` (n, n) and bias (n,), one (n,) vector and one
-    (4n,) vector.
+Argument bundles
+----------------
+Named tuples of :mod:`dfl.simulate.bundles`, built there in Python (numba compiles a
+field read as a tuple index). ``P`` a :class:`~dfl.simulate.bundles.PlantBundle`
+(chain, motors reflected to the joints, Coulomb friction), ``C`` a
+:class:`~dfl.simulate.bundles.ControllerModel`, ``dyn`` a
+:class:`~dfl.simulate.bundles.Dynamics` (plant, applied voltage, scratch), ``it`` an
+:class:`~dfl.simulate.bundles.Integrator` (state, tolerances, buffers, counters), ``IF``
+an :class:`~dfl.simulate.bundles.ExponentialIntegrator`; the loops' own bundles
+(:class:`~dfl.simulate.bundles.DigitalLoop`, ``ControllerState``, ``SampleRecord``,
+``DigitalOutput``, ``ContinuousLaw``, ``ContinuousOutput``) are described at
+:func:`digital_run` and :func:`continuous_run`.
+
+``law`` (the integrator's right-hand side) and ``IF`` stay separate arguments: ``law =
+None`` in the digital loop (the plant under the held voltage; numba removes the law's
+branch at compile time, so the stages' right-hand side is small and inlined), a
+:class:`~dfl.simulate.bundles.ContinuousLaw` in the continuous loop; likewise ``IF =
+None`` (the continuous loop) leaves the exponential integrator's code out. numba prunes
+such branches on arguments only, not on fields of a tuple.
 
 Plant, state ``x = (q, qd)``::
 
@@ -52,7 +48,7 @@ derivative is updated with the new voltage (one Cholesky solve), and the first
 step of an interval is tried with the size the controller proposed after the first
 step of the previous interval.
 
-Optionally (``use_if``, the digital loop's default "exponential" integrator) the
+Optionally (``IF.enabled``, the digital loop's default "exponential" integrator) the
 same pair is applied after taking the motors' linear velocity damping out exactly
 (Lawson-type exponential Runge-Kutta, see :func:`_dop853_step`); the error
 estimate is mapped back to ``(q, qd)``, so the tolerances keep their meaning.
@@ -66,7 +62,15 @@ import numba
 import numpy as np
 
 from .._numba_cache import configure as _configure_numba_cache
-from ..models.compiled import _aba_core, _crba_core, _is_serial, _joint_rotations, _rnea_core, _zero_unrelated
+from ..models.compiled import (
+    ChainArgs,
+    _aba_core,
+    _crba_core,
+    _is_serial,
+    _joint_rotations,
+    _rnea_core,
+    _zero_unrelated,
+)
 
 _configure_numba_cache()   # before the @njit(cache=True) decorators below (compiled.py ran it too)
 
@@ -236,29 +240,31 @@ _NST = 12  # stages; K has _NST + 1 rows (the last one is f at the new point)
 # --------------------------------------------------------------------------- dynamics
 @numba.njit(cache=True, inline="always")
 def _chain(A):
-    """The 9 chain entries of a plant or controller bundle, as one tuple type for both.
+    """The chain of a plant or controller bundle as one :class:`~dfl.models.compiled.ChainArgs`.
 
-    ``P`` (15 entries) and ``C`` (12) are different tuple types, and numba compiles a
-    function once per argument type: passing ``_chain(P)`` and ``_chain(C)`` lets both
-    share one compiled :func:`_bias_and_inertia` (its ~1 s compile is paid once).
+    :class:`PlantBundle` and :class:`ControllerModel` are different types, and numba
+    compiles a function once per argument type: passing ``_chain(P)`` and ``_chain(C)``
+    lets both share one compiled :func:`_bias_and_inertia` (its ~1 s compile is paid once).
     """
-    return (A[0], A[1], A[2], A[3], A[4], A[5], A[6], A[7], A[8])
+    return ChainArgs(A.parent, A.placement_rotation, A.placement_translation, A.axis, A.mass, A.com,
+                     A.inertia_com, A.gravity, A.work)
 
 
 @numba.njit(cache=True)
 def _bias_and_inertia(A, q, qd, b, M):
     """``b <- c(q, qd) + g(q)`` and ``M <- M(q)`` (rigid arm) sharing one set of joint rotations.
 
-    ``A`` starts with the 9 ``kernel_args()`` entries of :mod:`dfl.models.compiled`. This is
-    ``bias_kernel`` followed by ``mass_matrix_kernel`` without recomputing the rotations
-    (and without their shape checks: the engine builds every array).
+    ``A``: a :class:`~dfl.models.compiled.ChainArgs`. This is ``bias_kernel`` followed by
+    ``mass_matrix_kernel`` without recomputing the rotations (and without their shape
+    checks: the engine builds every array).
     """
-    work = A[8]
-    _joint_rotations(A[1], A[3], q, work)
-    _rnea_core(A[0], A[2], A[3], A[4], A[5], A[6], A[7], work, q, qd, q, True, False, b)
-    if not _is_serial(A[0]):
-        _zero_unrelated(A[0], M, 0)
-    _crba_core(A[0], A[2], A[3], A[4], A[5], A[6], work, M, 0)
+    work = A.work
+    _joint_rotations(A.placement_rotation, A.axis, q, work)
+    _rnea_core(A.parent, A.placement_translation, A.axis, A.mass, A.com, A.inertia_com, A.gravity, work, q, qd, q,
+               True, False, b)
+    if not _is_serial(A.parent):
+        _zero_unrelated(A.parent, M, 0)
+    _crba_core(A.parent, A.placement_translation, A.axis, A.mass, A.com, A.inertia_com, work, M, 0)
 
 
 @numba.njit(cache=True)
@@ -281,11 +287,11 @@ def _chol_apply(L, b):
 def _joint_torque(P, qd, V, out):
     """``out <- gain V - Dm qd - tau_coulomb(qd)`` [N m], the plant's applied joint torque."""
     n = qd.shape[0]
-    Dm = P[10]
-    gain = P[11]
-    cpos = P[12]
-    cneg = P[13]
-    band = P[14]
+    Dm = P.reflected_damping
+    gain = P.voltage_gain
+    cpos = P.coulomb_pos
+    cneg = P.coulomb_neg
+    band = P.coulomb_band
     for i in range(n):
         fr = 0.0
         if cpos[i] != 0.0 or cneg[i] != 0.0:
@@ -307,27 +313,31 @@ def _joint_torque(P, qd, V, out):
 def plant_acceleration(P, q, qd, V, out):
     """Joint accelerations of the plant under voltages V; returns False if D(q) is not PD.
 
-    ``q``, ``qd``, ``V`` (n,) contiguous; ``out`` (n,) <- qdd [rad/s^2]. One O(n)
-    Articulated-Body pass with the reflected rotor inertia ``P[9]`` as armature:
+    ``P`` a :class:`PlantBundle`; ``q``, ``qd``, ``V`` (n,) contiguous; ``out`` (n,) <- qdd
+    [rad/s^2]. One O(n) Articulated-Body pass with the reflected rotor inertia as armature:
     ``qdd = D(q)^-1 (gain V - Dm qd - tau_coulomb - c - g)``, ``D = M + diag(Jr)``.
     """
     _joint_torque(P, qd, V, out)
-    work = P[8]
-    _joint_rotations(P[1], P[3], q, work)
-    return _aba_core(P[0], P[2], P[4], P[5], P[6], P[7], work, P[9], qd, out, out)
+    work = P.work
+    _joint_rotations(P.placement_rotation, P.axis, q, work)
+    return _aba_core(P.parent, P.placement_translation, P.mass, P.com, P.inertia_com, P.gravity, work,
+                     P.reflected_inertia, qd, out, out)
 
 
 @numba.njit(cache=True)
-def _plant_factor(P, q, qd, M, b, ddiag):
-    """``D(q) = M(q) + diag(Jr)`` by CRBA, factored in place; returns False if not PD.
+def _plant_factor(P, S):
+    """``D(q) = M(q) + diag(Jr)`` at ``(S.q, S.qd)`` by CRBA, factored in place; returns False if not PD.
 
-    ``M`` (n, n) <- upper triangle of ``D(q)`` and, below (diagonal included), its lower
-    Cholesky factor; ``ddiag`` (n,) <- the diagonal of ``D(q)``; ``b`` (n,) <- ``c(q, qd) +
-    g(q)`` (rigid arm).
+    ``S.inertia`` (n, n) <- upper triangle of ``D(q)`` and, below (diagonal included), its
+    lower Cholesky factor; ``S.inertia_diagonal`` <- the diagonal of ``D(q)``; ``S.bias`` <-
+    ``c(q, qd) + g(q)`` (rigid arm).
     """
+    q = S.q
+    M = S.inertia
+    ddiag = S.inertia_diagonal
     n = q.shape[0]
-    _bias_and_inertia(_chain(P), q, qd, b, M)
-    Jr = P[9]
+    _bias_and_inertia(_chain(P), q, S.qd, S.bias, M)
+    Jr = P.reflected_inertia
     for i in range(n):
         M[i, i] += Jr[i]
         ddiag[i] = M[i, i]
@@ -349,11 +359,14 @@ def _plant_factor(P, q, qd, M, b, ddiag):
 
 @numba.njit(cache=True)
 def _model_torque(C, q, qd, v, M, b, out):
-    """Controller's ``u = (M(q) + diag(Jr)) v + c + g + Dm qd`` [N m] into out."""
+    """Controller's ``u = (M(q) + diag(Jr)) v + c + g + Dm qd`` [N m] into out.
+
+    ``C`` a :class:`ControllerModel`; ``M`` (n, n), ``b`` (n,) scratch.
+    """
     n = q.shape[0]
     _bias_and_inertia(_chain(C), q, qd, b, M)
-    Jr = C[9]
-    Dm = C[10]
+    Jr = C.reflected_inertia
+    Dm = C.reflected_damping
     for i in range(n):
         s = b[i] + Dm[i] * qd[i] + Jr[i] * v[i]
         for j in range(n):
@@ -363,14 +376,13 @@ def _model_torque(C, q, qd, v, M, b, out):
 
 @numba.njit(cache=True)
 def _traj_eval(T, t, q, qd, qdd):
-    """Desired position/velocity/acceleration at time t (see trajectories.kernel_spec)."""
-    kind = T[0]
+    """Desired position/velocity/acceleration at time t of a :class:`TrajectorySpec`."""
     n = q.shape[0]
-    if kind == 1:
-        amp = T[3]
-        om = T[4]
-        off = T[5]
-        ph = T[6]
+    if T.kind == 1:
+        amp = T.amplitude
+        om = T.omega
+        off = T.offset
+        ph = T.phase
         for j in range(n):
             a = om[j] * t + ph[j]
             s = np.sin(a)
@@ -379,8 +391,8 @@ def _traj_eval(T, t, q, qd, qdd):
             qd[j] = amp[j] * om[j] * c
             qdd[j] = -amp[j] * om[j] * om[j] * s
         return
-    br = T[1]
-    cf = T[2]
+    br = T.breaks
+    cf = T.coefficients
     m = cf.shape[0]
     ncoef = cf.shape[1]
     if t < br[0]:
@@ -423,25 +435,26 @@ def _traj_eval(T, t, q, qd, qdd):
 
 
 @numba.njit(cache=True)
-def _continuous_law(t, q, qd, C, T, Kp, Kd, Vmax, sat_on, S, V, Vc):
-    """Continuous computed-torque law: V (applied) and Vc (unclipped) at (t, q, qd)."""
+def _continuous_law(t, q, qd, law, S, V, Vc):
+    """Continuous computed-torque law (a :class:`ContinuousLaw`): V (applied) and Vc (unclipped) at (t, q, qd)."""
     n = q.shape[0]
-    M = S[0]
-    b = S[1]
-    qdes = S[2]
-    qddes = S[3]
-    qdddes = S[4]
-    v = S[5]
-    u = S[6]
-    _traj_eval(T, t, qdes, qddes, qdddes)
+    qdes = S.q_desired
+    qddes = S.qd_desired
+    qdddes = S.qdd_desired
+    v = S.v
+    u = S.u
+    Kp = law.Kp
+    Kd = law.Kd
+    Vmax = law.V_max
+    _traj_eval(law.trajectory, t, qdes, qddes, qdddes)
     for i in range(n):
         v[i] = qdddes[i] + Kd[i] * (qddes[i] - qd[i]) + Kp[i] * (qdes[i] - q[i])
-    _model_torque(C, q, qd, v, M, b, u)
-    gc = C[11]
+    _model_torque(law.model, q, qd, v, S.model_inertia, S.model_bias, u)
+    gc = law.model.voltage_gain
     for i in range(n):
         vc = u[i] / gc[i]
         Vc[i] = vc
-        if sat_on:
+        if law.saturate:
             if vc > Vmax[i]:
                 vc = Vmax[i]
             elif vc < -Vmax[i]:
@@ -450,29 +463,30 @@ def _continuous_law(t, q, qd, C, T, Kp, Kd, Vmax, sat_on, S, V, Vc):
 
 
 @numba.njit(cache=True)
-def _rhs(t, x, P, law, Vh, S, out):
+def _rhs(t, x, dyn, law, out):
     """dx/dt into out; returns False if D(q) is not positive definite.
 
-    ``law`` None: the plant under the held voltage ``Vh`` (the digital loop). Then the
-    branch below is removed at compile time and this function is small enough for LLVM
-    to inline it into the integrator's stages. ``law = (C, T, Kp, Kd, Vmax, sat_on)``: the
-    continuous computed-torque law sets ``Vh`` at ``(t, x)`` first.
+    ``dyn`` a :class:`Dynamics`. ``law`` None: the plant under the held voltage ``dyn.V``
+    (the digital loop). Then the branch below is removed at compile time and this function
+    is small enough for LLVM to inline it into the integrator's stages. ``law`` a
+    :class:`ContinuousLaw`: the continuous computed-torque law sets ``dyn.V`` at ``(t, x)``
+    first.
     """
     n = x.shape[0] // 2
-    q = S[8]
-    qd = S[9]
+    S = dyn.scratch
+    q = S.q
+    qd = S.qd
     for i in range(n):
         q[i] = x[i]
         qd[i] = x[n + i]
     if law is not None:
-        _continuous_law(t, q, qd, law[0], law[1], law[2], law[3], law[4], law[5], S, Vh, S[6])
-    acc = S[7]
-    ok = plant_acceleration(P, q, qd, Vh, acc)
+        _continuous_law(t, q, qd, law, S, dyn.V, S.V_command)
+    acc = S.qdd
+    ok = plant_acceleration(dyn.plant, q, qd, dyn.V, acc)
     for i in range(n):
         out[i] = qd[i]
         out[n + i] = acc[i]
     return ok
-
 
 # --------------------------------------------------------------------------- integrator
 @numba.njit(cache=True)
@@ -485,8 +499,14 @@ def _rms_scaled(a, y, rtol, atol):
 
 
 @numba.njit(cache=True)
-def _initial_step(t0, x, f, interval, P, law, Vh, S, ytmp, f1, rtol, atol, stats):
-    """Hairer's starting step (scipy.integrate._ivp.common.select_initial_step, order 7)."""
+def _initial_step(t0, interval, dyn, law, it):
+    """Hairer's starting step (scipy.integrate._ivp.common.select_initial_step, order 7) from ``(t0, it.x)``."""
+    x = it.x
+    f = it.f
+    rtol = it.rtol
+    atol = it.atol
+    ytmp = it.stage_input
+    f1 = it.stages[1]
     d0 = _rms_scaled(x, x, rtol, atol)
     d1 = _rms_scaled(f, x, rtol, atol)
     if d0 < 1e-5 or d1 < 1e-5:
@@ -497,8 +517,8 @@ def _initial_step(t0, x, f, interval, P, law, Vh, S, ytmp, f1, rtol, atol, stats
         h0 = interval
     for i in range(x.shape[0]):
         ytmp[i] = x[i] + h0 * f[i]
-    _rhs(t0 + h0, ytmp, P, law, Vh, S, f1)
-    stats[0] += 1
+    _rhs(t0 + h0, ytmp, dyn, law, f1)
+    it.counters[0] += 1
     s = 0.0
     for i in range(x.shape[0]):
         v = (f1[i] - f[i]) / (atol + abs(x[i]) * rtol)
@@ -589,10 +609,12 @@ def _if_stage(f, cz, lam, tb, Tm, Ti, out):
 
 
 @numba.njit(cache=True)
-def _dop853_step(t, x, f, h, IF, use_if, P, law, Vh, S, K, W2, rtol, atol, stats):
-    """One DOP853 step of size h from (t, x) with derivative f = f(t, x).
+def _dop853_step(t, h, dyn, law, IF, it):
+    """One DOP853 step of size h from ``(t, x)`` with derivative ``f = f(t, x)`` (``it.x``, ``it.f``).
 
-    Without integrating factor (``use_if`` False) this is scipy's DOP853 step (``G = f``).
+    ``it`` an :class:`Integrator`; the new state goes to ``it.x_new``, its derivative to
+    ``it.f_new``. Without integrating factor (``IF`` None or not ``IF.enabled``) this is
+    scipy's DOP853 step (``G = f``).
 
     With it, the step is an exponential (Lawson-type, affine) Runge-Kutta step built on
     the DOP853 tableau: write ``f(y) = L y + c + R(y)`` with the linear velocity damping
@@ -605,30 +627,34 @@ def _dop853_step(t, x, f, h, IF, use_if, P, law, Vh, S, K, W2, rtol, atol, stats
     ``D(q)`` changes) is small and slow, so steps are longer. The new state and the
     error estimate are mapped back to ``(q, qd)``: rtol/atol keep their meaning.
 
-    ``IF = (lam, Tm, Tinv, qref, tab, key)``: ``tab`` (13, 4, n) the phi functions at the
-    nodes for the step ``key[0]`` (valid if ``key[1] == 1``; rebuilt when h changes).
-    ``W2`` rows: 0 stage (RK variables), 1 new state, 2 f at the new state, 3 unused,
-    4 stage state, 5 start (RK variables), 6 new (RK variables), 7 scratch; ``S[14]``
-    (4n,) holds ``c_z`` and scratch. Returns the scaled error norm (inf if the new state
-    is not finite) and whether D(q) stayed positive definite.
+    ``IF`` an :class:`ExponentialIntegrator`: ``phi_table`` (13, 4, n) the phi functions at
+    the nodes for the step ``phi_key[0]`` (valid if ``phi_key[1] == 1``; rebuilt when h
+    changes). ``dyn.scratch.exponential_work`` (4n,) holds ``c_z`` and scratch. Returns the
+    scaled error norm (inf if the new state is not finite) and whether D(q) stayed
+    positive definite.
     """
+    x = it.x
+    f = it.f
+    K = it.stages
+    rtol = it.rtol
+    atol = it.atol
     n2 = x.shape[0]
     n = n2 // 2
-    ytmp = W2[0]
-    xnew = W2[1]
-    fnew = W2[2]
-    ex = W2[3]
-    ys = W2[4]
-    xv = W2[5]
-    xnv = W2[6]
-    cz = S[14]
-    er = W2[7]
+    ytmp = it.stage_input
+    xnew = it.x_new
+    fnew = it.f_new
+    ex = it.error_5
+    ys = it.stage_state
+    xv = it.v_start
+    xnv = it.v_new
+    cz = dyn.scratch.exponential_work
+    er = it.error_3
     ok = True
-    if IF is not None and use_if:
-        lam = IF[0]
-        Ti = IF[2]
-        tab = IF[4]
-        key = IF[5]
+    if IF is not None and IF.enabled:
+        lam = IF.lam
+        Ti = IF.modes_inverse
+        tab = IF.phi_table
+        key = IF.phi_key
         if key[1] != 1.0 or key[0] != h:
             _phi_table(lam, h, tab)
             key[0] = h
@@ -661,13 +687,13 @@ def _dop853_step(t, x, f, h, IF, use_if, P, law, Vh, S, K, W2, rtol, atol, stats
                     ytmp[i] += a * K[j, i]
         for i in range(n2):
             ytmp[i] = xv[i] + h * ytmp[i]
-        if IF is not None and use_if:
-            _if_state(ytmp, cz, IF[4][s], IF[1], ys)
-            if not _rhs(t + tau, ys, P, law, Vh, S, K[s]):
+        if IF is not None and IF.enabled:
+            _if_state(ytmp, cz, IF.phi_table[s], IF.modes, ys)
+            if not _rhs(t + tau, ys, dyn, law, K[s]):
                 ok = False
-            _if_stage(K[s], cz, IF[0], IF[4][s], IF[1], IF[2], K[s])
+            _if_stage(K[s], cz, IF.lam, IF.phi_table[s], IF.modes, IF.modes_inverse, K[s])
         else:
-            if not _rhs(t + tau, ytmp, P, law, Vh, S, K[s]):
+            if not _rhs(t + tau, ytmp, dyn, law, K[s]):
                 ok = False
     for i in range(n2):
         xnv[i] = 0.0
@@ -678,8 +704,8 @@ def _dop853_step(t, x, f, h, IF, use_if, P, law, Vh, S, K, W2, rtol, atol, stats
                 xnv[i] += bj * K[j, i]
     for i in range(n2):
         xnv[i] = xv[i] + h * xnv[i]
-    if IF is not None and use_if:
-        _if_state(xnv, cz, IF[4][_NST], IF[1], xnew)
+    if IF is not None and IF.enabled:
+        _if_state(xnv, cz, IF.phi_table[_NST], IF.modes, xnew)
     else:
         for i in range(n2):
             xnew[i] = xnv[i]
@@ -687,10 +713,10 @@ def _dop853_step(t, x, f, h, IF, use_if, P, law, Vh, S, K, W2, rtol, atol, stats
     for i in range(n2):
         if not np.isfinite(xnew[i]):
             finite = False
-    stats[0] += _NST
+    it.counters[0] += _NST
     if not finite:
         return np.inf, ok
-    if not _rhs(t + h, xnew, P, law, Vh, S, fnew):
+    if not _rhs(t + h, xnew, dyn, law, fnew):
         ok = False
     # error estimates (E3[12] = E5[12] = 0: the stage at the new point is not needed)
     for i in range(n2):
@@ -703,10 +729,10 @@ def _dop853_step(t, x, f, h, IF, use_if, P, law, Vh, S, K, W2, rtol, atol, stats
             for i in range(n2):
                 xv[i] += c5 * K[j, i]
                 xnv[i] += c3 * K[j, i]
-    if IF is not None and use_if:
+    if IF is not None and IF.enabled:
         # the error is linear in v: map it with the linear part exp(L h) only
-        Tm = IF[1]
-        tb = IF[4][_NST]
+        Tm = IF.modes
+        tb = IF.phi_table[_NST]
         for i in range(n):
             e = tb[0, i]
             p1 = tb[1, i]
@@ -749,19 +775,19 @@ def _dop853_step(t, x, f, h, IF, use_if, P, law, Vh, S, K, W2, rtol, atol, stats
 
 @numba.njit(cache=True)
 def _damping_modes(Lc, Dm, IF):
-    """Modal decomposition of the velocity damping ``B = -D^-1 Dm`` into ``IF = (lam, Tm, Tinv)``.
+    """Modal decomposition of the velocity damping ``B = -D^-1 Dm`` into ``IF.lam``, ``IF.modes``
+    (``Tm``) and ``IF.modes_inverse`` (``Tinv``) of an :class:`ExponentialIntegrator`.
 
-    ``IF = (lam, Tm, Tinv, qref, tab, key)``; ``qref`` is not touched, the phi table is
-    invalidated (``key[1] = 0``).
-    ``Lc``: lower Cholesky factor of ``D`` (lower triangle, as left by ``plant_acceleration``
-    in ``S[0]``). With ``A = L^-1 diag(sqrt(Dm))`` and ``A A^T = Y diag(mu) Y^T``:
+    ``IF.q_ref`` is not touched, the phi table is invalidated (``phi_key[1] = 0``).
+    ``Lc``: lower Cholesky factor of ``D`` (lower triangle, as left by :func:`_plant_factor`
+    in ``Scratch.inertia``). With ``A = L^-1 diag(sqrt(Dm))`` and ``A A^T = Y diag(mu) Y^T``:
     ``B = -Tm diag(mu) Tm^-1``, ``Tm = L^-T Y``, ``Tm^-1 = Y^T L^T``, ``lam = -mu <= 0``.
     """
     n = Dm.shape[0]
     work = np.empty((n, n))
-    lam = IF[0]
-    Tm = IF[1]
-    Ti = IF[2]
+    lam = IF.lam
+    Tm = IF.modes
+    Ti = IF.modes_inverse
     # work <- L^-1 diag(sqrt(Dm)), column by column (forward substitution)
     for c in range(n):
         for i in range(n):
@@ -776,7 +802,7 @@ def _damping_modes(Lc, Dm, IF):
             for k in range(n):
                 s += work[i, k] * work[j, k]
             Cm[i, j] = s
-    IF[5][1] = 0.0
+    IF.phi_key[1] = 0.0
     mu, Y = np.linalg.eigh(Cm)
     for i in range(n):
         lam[i] = -mu[i] if mu[i] > 0.0 else 0.0
@@ -833,16 +859,15 @@ def _rejected_factor(err):
 
 
 @numba.njit(cache=True)
-def _integrate(t0, span, x, f, hstate, restart, IF, use_if, P, law, Vh, S, K, W2, rtol, atol, qb, qdb, stats, info,
-               finfo):
-    """Advance x from t0 to t0 + span (f = f(t0, x) on entry, f at the end on exit). Returns status.
+def _integrate(t0, span, restart, dyn, law, IF, it):
+    """Advance ``it.x`` from t0 to t0 + span (``it.f`` = f(t0, x) on entry, f at the end on exit). Returns status.
 
     Steps are taken in the local time ``tau`` in ``[0, span]``, so a step covering the
     whole interval is exactly ``span`` long (the exponential variant then reuses its phi
     table from one sample interval to the next).
 
-    ``IF``, ``use_if``: exponential variant (see :func:`_dop853_step`). ``W2`` (8, 2n)
-    scratch rows. ``hstate`` (2,): ``[0]`` the proposed next step,
+    ``IF``: exponential variant (see :func:`_dop853_step`). ``hstate = it.step_proposals``
+    (2,): ``[0]`` the proposed next step,
     ``[1]`` the proposed first step after a restart (<= 0: none yet; Hairer's rule is used
     when neither exists). ``restart``: ``x`` starts a new sample interval (the held
     voltage just jumped): the first step is tried with ``hstate[1]``, the size that the
@@ -852,10 +877,15 @@ def _integrate(t0, span, x, f, hstate, restart, IF, use_if, P, law, Vh, S, K, W2
     for the whole interval), the whole interval is tried in one step: on the PUMA 560 at
     Ts = 0.01 s this takes one step per interval instead of 1.23 on average.
     """
+    x = it.x
+    f = it.f
+    hstate = it.step_proposals
+    stats = it.counters
+    info = it.failure
+    finfo = it.failure_time
     n2 = x.shape[0]
-    ytmp = W2[0]
-    xnew = W2[1]
-    fnew = W2[2]
+    xnew = it.x_new
+    fnew = it.f_new
     tau = 0.0
     if span <= 0.0:
         return STATUS_OK
@@ -866,7 +896,7 @@ def _integrate(t0, span, x, f, hstate, restart, IF, use_if, P, law, Vh, S, K, W2
         if h >= _SAFETY * span:
             h = span
     if h <= 0.0:
-        h = _initial_step(t0, x, f, span, P, law, Vh, S, ytmp, K[1], rtol, atol, stats)
+        h = _initial_step(t0, span, dyn, law, it)
     min_step = 10.0 * _EPS * max(abs(t0), abs(t0 + span))
     steps = 0
     while tau < span:
@@ -880,7 +910,7 @@ def _integrate(t0, span, x, f, hstate, restart, IF, use_if, P, law, Vh, S, K, W2
                 info[1] = -1
                 finfo[0] = t0 + tau
                 return STATUS_STEP_UNDERFLOW
-            err, ok = _dop853_step(t0 + tau, x, f, h_try, IF, use_if, P, law, Vh, S, K, W2, rtol, atol, stats)
+            err, ok = _dop853_step(t0 + tau, h_try, dyn, law, IF, it)
             if not ok:
                 info[0] = STATUS_NOT_PD
                 info[1] = -1
@@ -899,7 +929,7 @@ def _integrate(t0, span, x, f, hstate, restart, IF, use_if, P, law, Vh, S, K, W2
         for i in range(n2):
             x[i] = xnew[i]
             f[i] = fnew[i]
-        if not _check_state(x, qb, qdb, info):
+        if not _check_state(x, it.q_bound, it.qd_bound, info):
             finfo[0] = t0 + tau
             return info[0]
         if first:
@@ -918,55 +948,93 @@ def _integrate(t0, span, x, f, hstate, restart, IF, use_if, P, law, Vh, S, K, W2
 
 # --------------------------------------------------------------------------- digital loop
 @numba.njit(cache=True)
-def digital_run(k0, k1, n_samples, Ts, t_end, P, C, num, den, qd_s, qdd_s, qddd_s, delay, qres, vel_mode,
-                Vmax, sat_on, rtol, atol, qb, qdb, n_dense, reuse, use_if,
-                x, hstate, E, W, qprev, qd0, Vline, Sline, Iline,
-                S, K, W2, f, IF, Vh,
-                Qm, Qde, Es, Ws, Vv, Us, Vcs, Vks, Vas, Sats, Aidx,
-                Tout, Xout, QDDout, Vout, Oidx, stats, info, finfo):
+def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
     """Run controller samples ``k0 <= k < k1`` of a digital computed-torque loop.
 
     Sample ``k`` (time ``t_k = k Ts``): measure, run ``D(z)`` and the inner loop with the
-    controller's model ``C``, push the command through the delay line, then integrate the
-    plant ``P`` with the applied (held) voltage to ``min(t_{k+1}, t_end)``, recording
-    ``n_dense`` equally spaced output points per interval (the first at ``t_k``). The
-    final output point (``t_end``) is recorded when ``k1 == n_samples``.
+    controller's model ``loop.model``, push the command through the delay line, then
+    integrate the plant ``dyn.plant`` with the applied (held) voltage ``dyn.V`` to
+    ``min(t_{k+1}, t_end)``, recording ``loop.points_per_interval`` equally spaced output
+    points per interval (the first at ``t_k``). The final output point (``t_end``) is
+    recorded when ``k1 == loop.n_samples``.
 
-    ``qd_s``, ``qdd_s``, ``qddd_s`` (K, n): desired q, qd, qdd at the samples.
-    ``delay``: samples; ``Vline``/``Sline``/``Iline`` (max(delay,1), n)/(.., n)/(..,): ring buffer of
-    issued commands, initialised with the hold voltage (index -1). ``qres`` (n,): encoder
-    resolution, rad (0: none). ``vel_mode``: 0 sampled, 1 backward difference (``qd0`` used at k = 0).
-    ``E`` (n, m) past errors, ``W`` (n, max(m-1,1)) past compensator outputs, ``qprev`` (n,)
-    previous measurement, ``x`` (2n,) plant state, ``hstate`` (2,) step-size proposals, ``f``
-    and the plant's last evaluation in ``S``: all carried between calls. Returns the status
-    (0 ok); on failure ``info = [status, joint, sample, n_output_done]`` and ``finfo[0]`` the time.
+    Parameters
+    ----------
+    k0, k1 : int
+        The samples to run.
+    loop : DigitalLoop
+        What the samples share (controller, trajectory at the samples, delay, options).
+    ctrl : ControllerState
+        Compensator memory and delay line (initialised with the hold voltage, index -1),
+        carried between calls.
+    dyn : Dynamics
+        Plant, held voltage ``V`` (carried) and scratch (the plant's last evaluation is
+        carried in it).
+    it : Integrator
+        Plant state ``x`` (2n,), its derivative ``f``, step proposals, counters (carried).
+    IF : ExponentialIntegrator
+        The exponential variant (``IF.enabled``) or plain DOP853.
+    rec : SampleRecord
+        Per-sample records (K, n).
+    out : DigitalOutput
+        Output points (K * points_per_interval + 1,).
+
+    Returns the status (0 ok); on failure ``it.failure = [status, joint, sample,
+    n_output_done]`` and ``it.failure_time[0]`` the time.
 
     Two evaluations per sample are saved from the last (FSAL) plant evaluation at
     ``x(t_k)``: the restart (same state, new voltage: ``qdd`` changes by
-    ``D^-1 gain (V_new - V_old)``, solved with the Cholesky factor still in ``S[0]``), and,
-    when ``reuse`` is True (controller model identical to the plant, exact position and
-    sampled velocity), the controller's ``D(q_k)`` and ``c + g`` (then equal to the plant's).
+    ``D^-1 gain (V_new - V_old)``, solved with the Cholesky factor still in
+    ``Scratch.inertia``), and, when ``loop.reuse_plant_factor`` is True (controller model
+    identical to the plant, exact position and sampled velocity), the controller's
+    ``D(q_k)`` and ``c + g`` (then equal to the plant's).
     """
-    n = qd_s.shape[1]
+    q_des = loop.q_desired
+    qdd_des = loop.qdd_desired
+    num = loop.num
+    den = loop.den
+    qres = loop.q_resolution
+    Vmax = loop.V_max
+    Ts = loop.Ts
+    t_end = loop.t_end
+    n_samples = loop.n_samples
+    n_dense = loop.points_per_interval
+    delay = loop.delay
+    C = loop.model
+    P = dyn.plant
+    S = dyn.scratch
+    Vh = dyn.V
+    x = it.x
+    f = it.f
+    info = it.failure
+    finfo = it.failure_time
+    E = ctrl.errors
+    W = ctrl.outputs
+    qprev = ctrl.q_previous
+    Vline = ctrl.V_line
+    Sline = ctrl.saturated_line
+    Iline = ctrl.index_line
+    n = q_des.shape[1]
     m = num.shape[1]
-    M = S[0]
-    b = S[1]
-    v = S[2]
-    u = S[3]
-    qm = S[4]
-    qde = S[5]
+    M = S.inertia
+    b = S.bias
+    v = S.v
+    u = S.u
+    qm = S.q_measured
+    qde = S.qd_estimate
     for k in range(k0, k1):
         tk = k * Ts
         span = Ts                      # exactly Ts for every full interval
         if k == n_samples - 1 or (k + 1) * Ts > t_end:
             span = t_end - tk
-        # ---- D(q_k) (upper triangle + Cholesky factor in S[0], diagonal in S[10]) and
-        # c + g in S[1] at x(t_k): the integrator's evaluations use the ABA, which leaves them
-        # alone; the restart, the reuse branch and the exponential integrator need them
+        # ---- D(q_k) (upper triangle + Cholesky factor in S.inertia, diagonal in
+        # S.inertia_diagonal) and c + g in S.bias at x(t_k): the integrator's evaluations use
+        # the ABA, which leaves them alone; the restart, the reuse branch and the exponential
+        # integrator need them
         for i in range(n):
-            S[8][i] = x[i]
-            S[9][i] = x[n + i]
-        if not _plant_factor(P, S[8], S[9], M, b, S[10]):
+            S.q[i] = x[i]
+            S.qd[i] = x[n + i]
+        if not _plant_factor(P, S):
             info[0] = STATUS_NOT_PD
             info[1] = -1
             info[2] = k
@@ -979,15 +1047,15 @@ def digital_run(k0, k1, n_samples, Ts, t_end, P, C, num, den, qd_s, qdd_s, qddd_
                 qm[i] = qres[i] * np.floor(x[i] / qres[i])
             else:
                 qm[i] = x[i]
-            if vel_mode == 0:
+            if loop.velocity_mode == 0:
                 qde[i] = x[n + i]
             elif k == 0:
-                qde[i] = qd0[i]
+                qde[i] = ctrl.qd_initial[i]
             else:
                 qde[i] = (qm[i] - qprev[i]) / Ts
         # ---- compensator D(z) on e_k (direct form I)
         for i in range(n):
-            e = qd_s[k, i] - qm[i]
+            e = q_des[k, i] - qm[i]
             for j in range(m - 1, 0, -1):
                 E[i, j] = E[i, j - 1]
             E[i, 0] = e
@@ -1000,17 +1068,17 @@ def digital_run(k0, k1, n_samples, Ts, t_end, P, C, num, den, qd_s, qdd_s, qddd_
                 for j in range(m - 2, 0, -1):
                     W[i, j] = W[i, j - 1]
                 W[i, 0] = w
-            v[i] = qddd_s[k, i] + w
-            Qm[k, i] = qm[i]
-            Qde[k, i] = qde[i]
-            Es[k, i] = e
-            Ws[k, i] = w
-            Vv[k, i] = v[i]
+            v[i] = qdd_des[k, i] + w
+            rec.q_measured[k, i] = qm[i]
+            rec.qd_estimate[k, i] = qde[i]
+            rec.error[k, i] = e
+            rec.compensator_output[k, i] = w
+            rec.v[k, i] = v[i]
             qprev[i] = qm[i]
         # ---- inner loop with the controller's model
-        if reuse and k > 0:
-            Dd = S[10]
-            Dmc = C[10]
+        if loop.reuse_plant_factor and k > 0:
+            Dd = S.inertia_diagonal
+            Dmc = C.reflected_damping
             for i in range(n):
                 acc = b[i] + Dmc[i] * qde[i]
                 for j in range(n):
@@ -1022,14 +1090,16 @@ def digital_run(k0, k1, n_samples, Ts, t_end, P, C, num, den, qd_s, qdd_s, qddd_
                         acc += M[j, i] * v[j]
                 u[i] = acc
         else:
-            _model_torque(C, qm, qde, v, S[11], S[12], u)
-        gc = C[11]
+            _model_torque(C, qm, qde, v, S.model_inertia, S.model_bias, u)
+        gc = C.voltage_gain
+        Vks = rec.V
+        Sats = rec.saturated
         for i in range(n):
-            Us[k, i] = u[i]
+            rec.u[k, i] = u[i]
             vc = u[i] / gc[i]
-            Vcs[k, i] = vc
+            rec.V_command[k, i] = vc
             sat = abs(vc) > Vmax[i]
-            if sat_on:
+            if loop.saturate:
                 if vc > Vmax[i]:
                     vc = Vmax[i]
                 elif vc < -Vmax[i]:
@@ -1037,47 +1107,47 @@ def digital_run(k0, k1, n_samples, Ts, t_end, P, C, num, den, qd_s, qdd_s, qddd_
             Vks[k, i] = vc
             Sats[k, i] = sat
         # ---- delay line
-        Vold = S[13]
+        Vold = S.V_previous
         for i in range(n):
             Vold[i] = Vh[i]
         if delay == 0:
             for i in range(n):
                 Vh[i] = Vks[k, i]
-            Aidx[k] = k
+            rec.applied_index[k] = k
         else:
             slot = k % delay
-            Aidx[k] = Iline[slot]
+            rec.applied_index[k] = Iline[slot]
             for i in range(n):
                 Vh[i] = Vline[slot, i]
                 Vline[slot, i] = Vks[k, i]
                 Sline[slot, i] = Sats[k, i]
             Iline[slot] = k
         for i in range(n):
-            Vas[k, i] = Vh[i]
+            rec.V_applied[k, i] = Vh[i]
         # ---- plant over [t_k, t_k+1] with the held voltage
         if k > 0:
-            dq = S[7]
-            gp = P[11]
+            dq = S.qdd
+            gp = P.voltage_gain
             for i in range(n):
                 dq[i] = gp[i] * (Vh[i] - Vold[i])
             _chol_apply(M, dq)
             for i in range(n):
                 f[n + i] += dq[i]
         else:
-            _rhs(tk, x, P, None, Vh, S, f)
-            stats[0] += 1
-        if use_if:
+            _rhs(tk, x, dyn, None, f)
+            it.counters[0] += 1
+        if IF.enabled:
             # exponential integrator: the motor damping -D(q)^-1 Dm from the Cholesky factor of
-            # D(q_k) in S[0], refreshed when q moved by more than IF_REFRESH_RAD since the last
-            # refresh (any frozen L keeps the method exact to its order; a closer L only makes
-            # the steps longer)
-            qref = IF[3]
+            # D(q_k) in S.inertia, refreshed when q moved by more than IF_REFRESH_RAD since the
+            # last refresh (any frozen L keeps the method exact to its order; a closer L only
+            # makes the steps longer)
+            qref = IF.q_ref
             refresh = qref[n] == 0.0
             for i in range(n):
                 if abs(x[i] - qref[i]) > IF_REFRESH_RAD:
                     refresh = True
             if refresh:
-                _damping_modes(S[0], P[10], IF)
+                _damping_modes(M, P.reflected_damping, IF)
                 for i in range(n):
                     qref[i] = x[i]
                 qref[n] = 1.0
@@ -1085,73 +1155,77 @@ def digital_run(k0, k1, n_samples, Ts, t_end, P, C, num, den, qd_s, qdd_s, qddd_
         for j in range(n_dense):
             o = k * n_dense + j
             tj = tk + j * sub
-            Tout[o] = tj
-            for i in range(2 * n):
-                Xout[o, i] = x[i]
-            for i in range(n):
-                QDDout[o, i] = f[n + i]
-                Vout[o, i] = Vh[i]
-            Oidx[o] = k
-            st = _integrate(tj, sub, x, f, hstate, j == 0, IF, use_if, P, None, Vh, S, K, W2, rtol, atol, qb, qdb,
-                            stats, info, finfo)
+            _record_output(out, o, tj, x, f, Vh, k)
+            st = _integrate(tj, sub, j == 0, dyn, None, IF, it)
             if st != STATUS_OK:
                 info[2] = k
                 info[3] = o + 1
                 return st
         if k == n_samples - 1:
-            o = n_samples * n_dense
-            Tout[o] = t_end
-            for i in range(2 * n):
-                Xout[o, i] = x[i]
-            for i in range(n):
-                QDDout[o, i] = f[n + i]
-                Vout[o, i] = Vh[i]
-            Oidx[o] = k
+            _record_output(out, n_samples * n_dense, t_end, x, f, Vh, k)
     info[0] = STATUS_OK
     info[2] = k1
     info[3] = k1 * n_dense + (1 if k1 == n_samples else 0)
     return STATUS_OK
 
 
+@numba.njit(cache=True, inline="always")
+def _record_output(out, o, t, x, f, V, k):
+    """Output point ``o`` of the digital loop: time, state, ``qdd`` (from ``f``), held voltage, sample."""
+    n = V.shape[0]
+    out.t[o] = t
+    for i in range(2 * n):
+        out.x[o, i] = x[i]
+    for i in range(n):
+        out.qdd[o, i] = f[n + i]
+        out.V[o, i] = V[i]
+    out.sample[o] = k
+
+
 # --------------------------------------------------------------------------- continuous loop
 @numba.njit(cache=True)
-def continuous_run(i0, i1, t_out, P, C, T, Kp, Kd, Vmax, sat_on, rtol, atol, qb, qdb,
-                   x, hstate, S, K, W2, f, Vh, Vc,
-                   Xout, QDDout, Vout, Vcout, stats, info, finfo):
+def continuous_run(i0, i1, law, dyn, it, out):
     """Integrate the continuous computed-torque loop through output points ``i0 <= i < i1``.
 
-    ``x`` holds the state at ``t_out[i0]`` on entry (at ``t_out[i1-1]`` on exit); ``f`` its
-    derivative (recomputed at ``i0 == 0``). Records state, acceleration, applied and
-    unclipped voltage at each output point. Returns the status; on failure
-    ``info = [status, joint, -, n_output_done]``, ``finfo[0]`` the time.
+    ``law`` a :class:`ContinuousLaw`, ``dyn`` a :class:`Dynamics` (``dyn.V`` the applied
+    voltage, set by the law), ``it`` an :class:`Integrator`: ``it.x`` holds the state at
+    ``out.t[i0]`` on entry (at ``out.t[i1-1]`` on exit); ``it.f`` its derivative
+    (recomputed at ``i0 == 0``). Records state, acceleration, applied and unclipped
+    voltage at each output point of ``out`` (a :class:`ContinuousOutput`). Returns the
+    status; on failure ``it.failure = [status, joint, -, n_output_done]``,
+    ``it.failure_time[0]`` the time.
     """
+    x = it.x
+    f = it.f
+    info = it.failure
+    S = dyn.scratch
+    Vh = dyn.V
+    t_out = out.t
     n = x.shape[0] // 2
-    law = (C, T, Kp, Kd, Vmax, sat_on)
     for o in range(i0, i1):
         if o == 0:
-            _rhs(t_out[0], x, P, law, Vh, S, f)
-            stats[0] += 1
-            if not _check_state(x, qb, qdb, info):
-                finfo[0] = t_out[0]
+            _rhs(t_out[0], x, dyn, law, f)
+            it.counters[0] += 1
+            if not _check_state(x, it.q_bound, it.qd_bound, info):
+                it.failure_time[0] = t_out[0]
                 info[3] = 0
                 return info[0]
         else:
             # IF None: the exponential integrator's code is left out of this loop at compile time
-            st = _integrate(t_out[o - 1], t_out[o] - t_out[o - 1], x, f, hstate, False, None, False, P, law, Vh, S,
-                            K, W2, rtol, atol, qb, qdb, stats, info, finfo)
+            st = _integrate(t_out[o - 1], t_out[o] - t_out[o - 1], False, dyn, law, None, it)
             if st != STATUS_OK:
                 info[3] = o
                 return st
         for i in range(n):
-            S[8][i] = x[i]
-            S[9][i] = x[n + i]
-        _continuous_law(t_out[o], S[8], S[9], C, T, Kp, Kd, Vmax, sat_on, S, Vh, Vc)
+            S.q[i] = x[i]
+            S.qd[i] = x[n + i]
+        Vc = out.V_command[o]
+        _continuous_law(t_out[o], S.q, S.qd, law, S, Vh, Vc)
         for i in range(2 * n):
-            Xout[o, i] = x[i]
+            out.x[o, i] = x[i]
         for i in range(n):
-            QDDout[o, i] = f[n + i]
-            Vout[o, i] = Vh[i]
-            Vcout[o, i] = Vc[i]
+            out.qdd[o, i] = f[n + i]
+            out.V[o, i] = Vh[i]
     info[0] = STATUS_OK
     info[3] = i1
     return STATUS_OK
@@ -1159,27 +1233,29 @@ def continuous_run(i0, i1, t_out, P, C, T, Kp, Kd, Vmax, sat_on, rtol, atol, qb,
 
 # --------------------------------------------------------------------------- held-voltage utility
 @numba.njit(cache=True)
-def integrate_held(P, x, V, t0, t1, rtol, atol, use_if, S, K, W2, f, IF, hstate, stats, info, finfo):
-    """Integrate the plant with constant voltages V from t0 to t1 (x updated in place). Returns status.
+def integrate_held(t0, t1, dyn, it, IF):
+    """Integrate the plant with the constant voltages ``dyn.V`` from t0 to t1 (``it.x`` updated in place).
 
-    The integrator alone, for tests and benchmarks; ``use_if``: exponential variant with
-    ``L`` from ``D(q(t0))``.
+    The integrator alone, for tests, benchmarks and :func:`dfl.simulate.sampled.simulate_sampled`;
+    ``IF.enabled``: the exponential variant with ``L`` from ``D(q(t0))``. The first step is
+    tried with ``it.step_proposals[1]`` (a restart). Returns the status.
     """
-    _rhs(t0, x, P, None, V, S, f)
-    stats[0] += 1
-    if use_if:
+    x = it.x
+    S = dyn.scratch
+    _rhs(t0, x, dyn, None, it.f)
+    it.counters[0] += 1
+    if IF.enabled:
         n = x.shape[0] // 2
         for i in range(n):
-            S[8][i] = x[i]
-            S[9][i] = x[n + i]
-        if not _plant_factor(P, S[8], S[9], S[0], S[1], S[10]):
-            info[0] = STATUS_NOT_PD
-            info[1] = -1
-            finfo[0] = t0
+            S.q[i] = x[i]
+            S.qd[i] = x[n + i]
+        if not _plant_factor(dyn.plant, S):
+            it.failure[0] = STATUS_NOT_PD
+            it.failure[1] = -1
+            it.failure_time[0] = t0
             return STATUS_NOT_PD
-        _damping_modes(S[0], P[10], IF)
-    return _integrate(t0, t1 - t0, x, f, hstate, True, IF, use_if, P, None, V, S, K, W2, rtol, atol, 1e300, 1e300,
-                      stats, info, finfo)
+        _damping_modes(S.inertia, dyn.plant.reflected_damping, IF)
+    return _integrate(t0, t1 - t0, True, dyn, None, IF, it)
 
 
 # --------------------------------------------------------------------------- cache consistency

@@ -27,6 +27,7 @@ import numpy as np
 
 from .._validation import as_vector, check_scalar
 from ..models.plant import Plant
+from . import bundles as _b
 from . import electric as _el
 from . import kernels as _k
 from .engine import (
@@ -36,7 +37,6 @@ from .engine import (
     DEFAULT_RTOL,
     _check_plant,
     _diverged,
-    _if_buffers,
     _plant_bundle,
     _scratch,
 )
@@ -185,12 +185,16 @@ def simulate_sampled(plant: Plant, law, trajectory: Trajectory, duration: float,
         Wk = _el.electric_scratch(n)
         x = np.concatenate([x0, i_init])
     else:
-        S, Kst, W2, f, IF = _scratch(n), np.zeros((13, 2 * n)), np.zeros((8, 2 * n)), np.zeros(2 * n), _if_buffers(n)
         x = x0.copy()
     hstate = np.zeros(2)
     stats = np.zeros(3, dtype=np.int64)
     info = np.zeros(4, dtype=np.int64)
     finfo = np.zeros(1)
+    if not electric:
+        dyn = _b.Dynamics(P, np.zeros(n), _scratch(n))
+        it = _b.integrator(x, rtol, atol)._replace(step_proposals=hstate, counters=stats, failure=info,
+                                                    failure_time=finfo)
+        IF = _b.exponential_integrator(n)
 
     names = ("Qm", "Qde", "Es", "Ws", "Vv", "Us", "Vcs", "Vks", "Vas")
     S_arr = {name: np.zeros((K, n)) for name in names}
@@ -259,8 +263,7 @@ def simulate_sampled(plant: Plant, law, trajectory: Trajectory, duration: float,
                 QDD[o] = Wk[7]                    # qdd at t_j (continuous, as the current is)
             else:
                 Iout[o] = m.current(Va, x[n:2 * n])
-                status = _k.integrate_held(P, x, Va, tj, tj + sub, rtol, atol, True, S, Kst, W2, f, IF, hstate,
-                                           stats, info, finfo)
+                status = _k.integrate_held(tj, tj + sub, dyn._replace(V=Va), it, IF)
             if status != 0:
                 meta.update(n_rhs_evaluations=int(stats[0]), n_steps=int(stats[1]),
                             n_rejected_steps=int(stats[2]), wall_time_s=_time.perf_counter() - wall0)

@@ -39,6 +39,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .bundles import TrajectorySpec
+
 __all__ = [
     "Trajectory",
     "PiecewisePolynomialTrajectory",
@@ -228,8 +230,9 @@ class Trajectory:
         """
         raise NotImplementedError
 
-    def kernel_spec(self) -> tuple:  # pragma: no cover - abstract
-        """Arrays for the compiled evaluator: ``(kind, breaks, coefs, amplitude, omega, offset, phase)``.
+    def kernel_spec(self) -> TrajectorySpec:  # pragma: no cover - abstract
+        """Arrays for the compiled evaluator, a :class:`~dfl.simulate.bundles.TrajectorySpec`
+        ``(kind, breaks, coefficients, amplitude, omega, offset, phase)``.
 
         ``kind`` is :data:`KIND_PIECEWISE` (``breaks`` (m+1,), ``coefs`` (m, 6, n),
         ascending powers of the local time) or :data:`KIND_SINUSOID`
@@ -289,10 +292,11 @@ class PiecewisePolynomialTrajectory(Trajectory):
     def evaluate(self, t):
         return _pp_evaluate(self.breaks, self.coefs, _times(t))
 
-    def kernel_spec(self) -> tuple:
+    def kernel_spec(self) -> TrajectorySpec:
         z = np.zeros(self.n_joints)
         # fresh writeable copies: the compiled code is specialised on array flags
-        return (KIND_PIECEWISE, np.array(self.breaks), np.array(self.coefs), z, z.copy(), z.copy(), z.copy())
+        return TrajectorySpec(KIND_PIECEWISE, np.array(self.breaks), np.array(self.coefs), z, z.copy(), z.copy(),
+                              z.copy())
 
 
 @dataclass(frozen=True, eq=False)
@@ -383,9 +387,9 @@ class SinusoidTrajectory(Trajectory):
         qdd = -self.amplitude[None, :] * w[None, :] ** 2 * s
         return q, qd, qdd
 
-    def kernel_spec(self) -> tuple:
+    def kernel_spec(self) -> TrajectorySpec:
         n = self.n_joints
-        return (KIND_SINUSOID, np.zeros(2), np.zeros((1, _NCOEF, n)), np.array(self.amplitude),
+        return TrajectorySpec(KIND_SINUSOID, np.zeros(2), np.zeros((1, _NCOEF, n)), np.array(self.amplitude),
                 np.array(self.omega), np.array(self.offset), np.array(self.phase))
 
 

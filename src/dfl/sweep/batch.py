@@ -25,15 +25,31 @@ import math
 import os
 import traceback
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
 
 from ..simulate import kernels as _k
+from ..simulate.bundles import (
+    ControllerState,
+    DigitalLoop,
+    DigitalOutput,
+    Dynamics,
+    ExponentialIntegrator,
+    Integrator,
+    PlantBundle,
+    SampleRecord,
+    Scratch,
+    exponential_integrator,
+    integrator,
+    sample_record,
+    scratch,
+)
 from .plan import SweepPlan
 
-__all__ = ["SweepContext", "run_batch", "digital_batch", "METRICS", "fast_plant_arrays", "prepare_config",
-           "clear_cache"]
+__all__ = ["SweepContext", "run_batch", "digital_batch", "BatchPlants", "BatchStart", "BatchOutput", "BatchWork",
+           "batch_work", "METRICS", "fast_plant_arrays", "prepare_config", "clear_cache"]
 
 #: Per-run metrics: (column, unit) -- each as the maximum over the joints and per joint ``name[j]``.
 METRICS = (("max_abs_error_rad", "rad"), ("rms_error_rad", "rad"), ("max_abs_voltage_V", "V"),
@@ -67,106 +83,162 @@ class SweepContext:
 
 
 # --------------------------------------------------------------------------- compiled batch
+class BatchPlants(NamedTuple):
+    """The simulated plants of a batch of ``B`` runs, the parameters that differ between runs.
+
+    ``mass`` (B, n), kg; ``com`` (B, n, 3), m; ``inertia_com`` (B, n, 3, 3), kg m^2 (in the
+    z-aligned joint frames); ``reflected_inertia``, ``reflected_damping``, ``voltage_gain``
+    (B, n): the motor terms of :class:`~dfl.simulate.bundles.PlantBundle`.
+    """
+
+    mass: np.ndarray
+    com: np.ndarray
+    inertia_com: np.ndarray
+    reflected_inertia: np.ndarray
+    reflected_damping: np.ndarray
+    voltage_gain: np.ndarray
+
+
+class BatchStart(NamedTuple):
+    """Where every run of a batch starts: state ``x0`` (2n,), measurement ``q_previous`` (n,),
+    hold voltage ``V_hold`` (n,), V, and its saturation flags ``saturated_hold`` (n,)."""
+
+    x0: np.ndarray
+    q_previous: np.ndarray
+    V_hold: np.ndarray
+    saturated_hold: np.ndarray
+
+
+class BatchOutput(NamedTuple):
+    """Per run ``b``: ``error``, ``V_applied``, ``saturated`` (B, K, n) at the samples, ``x``
+    (B, K + 1, 2n) at the sample instants and the end, ``status`` (B,) (0 ok), ``failure``
+    (B, 4), ``failure_time`` (B, 1) and ``counters`` (B, 3) as in
+    :class:`~dfl.simulate.bundles.Integrator`."""
+
+    error: np.ndarray
+    V_applied: np.ndarray
+    saturated: np.ndarray
+    x: np.ndarray
+    status: np.ndarray
+    failure: np.ndarray
+    failure_time: np.ndarray
+    counters: np.ndarray
+
+
+class BatchWork(NamedTuple):
+    """The buffers one run of :func:`digital_batch` uses, reset before each run (from
+    :func:`batch_work`): those of :func:`dfl.simulate.kernels.digital_run` for one run."""
+
+    ctrl: ControllerState
+    V: np.ndarray
+    scratch: Scratch
+    it: Integrator
+    IF: ExponentialIntegrator
+    rec: SampleRecord
+    out: DigitalOutput
+
+
+def batch_work(K: int, n: int, m: int, delay: int, rtol: float, atol: float, q_bound: float,
+               qd_bound: float) -> BatchWork:
+    """The :class:`BatchWork` of runs with ``K`` samples, ``n`` joints, ``m`` compensator
+    coefficients and a ``delay`` of samples (the exponential integrator enabled)."""
+    L = max(delay, 1)
+    ctrl = ControllerState(np.zeros((n, m)), np.zeros((n, max(m - 1, 1))), np.zeros(n), np.zeros(n),
+                           np.zeros((L, n)), np.zeros((L, n), dtype=np.bool_), np.zeros(L, dtype=np.int64))
+    out = DigitalOutput(np.zeros(K + 1), np.zeros((K + 1, 2 * n)), np.zeros((K + 1, n)), np.zeros((K + 1, n)),
+                        np.zeros(K + 1, dtype=np.int64))
+    return BatchWork(ctrl, np.zeros(n), scratch(n), integrator(np.zeros(2 * n), rtol, atol, q_bound, qd_bound),
+                     exponential_integrator(n, True), sample_record(K, n), out)
+
+
 @numba.njit(cache=True)
-def digital_batch(chain, mass, com, Ic, Jr, Dm, gain, cpos, cneg, band, C, num, den, qd_s, qdd_s, qddd_s, Ts,
-                  t_end, delay, qres, vel_mode, Vmax, sat_on, rtol, atol, qb, qdb, use_if, x0, qprev0, V_hold,
-                  sat_hold, Es, Vas, Sats, Xout, status, info, finfo, stats):
+def _reset(work, start, P, C):
+    """Every buffer that digital_run carries between samples starts afresh."""
+    n = start.V_hold.shape[0]
+    ctrl = work.ctrl
+    ctrl.errors[:] = 0.0
+    ctrl.outputs[:] = 0.0
+    work.it.x[:] = start.x0
+    work.it.step_proposals[:] = 0.0
+    ctrl.q_previous[:] = start.q_previous
+    ctrl.qd_initial[:] = start.x0[n:]
+    for i in range(ctrl.index_line.shape[0]):
+        ctrl.V_line[i, :] = start.V_hold
+        ctrl.saturated_line[i, :] = start.saturated_hold
+        ctrl.index_line[i] = -1
+    S = work.scratch
+    S.inertia.fill(0.0)
+    S.bias.fill(0.0)
+    S.v.fill(0.0)
+    S.u.fill(0.0)
+    S.q_measured.fill(0.0)
+    S.qd_estimate.fill(0.0)
+    S.V_command.fill(0.0)
+    S.qdd.fill(0.0)
+    S.q.fill(0.0)
+    S.qd.fill(0.0)
+    S.inertia_diagonal.fill(0.0)
+    S.model_inertia.fill(0.0)
+    S.model_bias.fill(0.0)
+    S.V_previous.fill(0.0)
+    S.exponential_work.fill(0.0)
+    S.q_desired.fill(0.0)
+    S.qd_desired.fill(0.0)
+    S.qdd_desired.fill(0.0)
+    it = work.it
+    it.stages[:] = 0.0
+    it.stage_input[:] = 0.0
+    it.x_new[:] = 0.0
+    it.f_new[:] = 0.0
+    it.error_5[:] = 0.0
+    it.stage_state[:] = 0.0
+    it.v_start[:] = 0.0
+    it.v_new[:] = 0.0
+    it.error_3[:] = 0.0
+    it.f[:] = 0.0
+    IF = work.IF
+    IF.lam[:] = 0.0
+    IF.modes[:] = np.eye(n)
+    IF.modes_inverse[:] = np.eye(n)
+    IF.q_ref[:] = 0.0
+    IF.phi_table[:] = 0.0
+    IF.phi_key[:] = 0.0
+    work.V[:] = 0.0
+    P.work.fill(0.0)
+    C.work.fill(0.0)
+
+
+@numba.njit(cache=True)
+def digital_batch(base, plants, loop, start, work, out):
     """Run ``B`` digital-loop runs that differ only in the plant's inertial and motor parameters.
 
-    ``chain`` (9 entries): the z-aligned kernel arguments of the plant's chain
-    (``ChainParameters.kernel_args()``); its mass, centre of mass and inertia entries are
-    replaced per run by ``mass[b]`` (n,), ``com[b]`` (n, 3) and ``Ic[b]`` (n, 3, 3);
-    ``Jr[b]``, ``Dm[b]``, ``gain[b]`` (n,) the plant's motor terms (see
-    :mod:`dfl.simulate.kernels`), ``cpos``, ``cneg``, ``band`` its Coulomb friction. ``C``:
-    the controller model's bundle. The other inputs are those of
-    :func:`dfl.simulate.kernels.digital_run` for one run starting at ``x0`` (2n,) with the
-    measurement ``qprev0`` and the hold voltage ``V_hold``/``sat_hold`` (n,).
-
-    Outputs per run ``b``: ``Es[b]``, ``Vas[b]``, ``Sats[b]`` (K, n) the error, applied
-    voltage and saturation at the samples, ``Xout[b]`` (K + 1, 2n) the state at the sample
-    instants and the end, ``status[b]`` (0 ok), ``info[b]`` (4,), ``finfo[b]`` (1,),
-    ``stats[b]`` (3,) as in ``digital_run``.
+    ``base``: the :class:`~dfl.simulate.bundles.PlantBundle` of the plant before the
+    mismatch; its mass, centre of mass and inertia entries (z-aligned joint frames) and its
+    motor terms are replaced per run by those of ``plants`` (:class:`BatchPlants`), its
+    chain and Coulomb friction are every run's. ``loop``: the :class:`~dfl.simulate.bundles.DigitalLoop` (one output
+    point per interval, no reuse of the plant's evaluation) for one run starting at
+    ``start`` (:class:`BatchStart`); ``work`` (:class:`BatchWork`) is reset before each run.
+    Outputs per run in ``out`` (:class:`BatchOutput`).
     """
-    B = mass.shape[0]
-    K = qd_s.shape[0]
-    n = qd_s.shape[1]
-    m = num.shape[1]
-    L = max(delay, 1)
-    E = np.zeros((n, m))
-    W = np.zeros((n, max(m - 1, 1)))
-    x = np.zeros(2 * n)
-    hstate = np.zeros(2)
-    qprev = np.zeros(n)
-    qd0 = np.zeros(n)
-    Vline = np.zeros((L, n))
-    Sline = np.zeros((L, n), dtype=np.bool_)
-    Iline = np.zeros(L, dtype=np.int64)
-    S = (np.zeros((n, n)), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n),
-         np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n, n)), np.zeros(n), np.zeros(n),
-         np.zeros(4 * n))
-    Kst = np.zeros((13, 2 * n))
-    W2 = np.zeros((8, 2 * n))
-    f = np.zeros(2 * n)
-    IF = (np.zeros(n), np.eye(n), np.eye(n), np.zeros(n + 1), np.zeros((13, 4, n)), np.zeros(2))
-    Vh = np.zeros(n)
-    Qm = np.zeros((K, n))
-    Qde = np.zeros((K, n))
-    Ws = np.zeros((K, n))
-    Vv = np.zeros((K, n))
-    Us = np.zeros((K, n))
-    Vcs = np.zeros((K, n))
-    Vks = np.zeros((K, n))
-    Aidx = np.zeros(K, dtype=np.int64)
-    Tout = np.zeros(K + 1)
-    QDD = np.zeros((K + 1, n))
-    Vout = np.zeros((K + 1, n))
-    Oidx = np.zeros(K + 1, dtype=np.int64)
+    B = plants.mass.shape[0]
+    w = work
+    r = w.rec
+    o = w.out
+    t = w.it
     for b in range(B):
-        # every buffer that digital_run carries between samples starts afresh
-        E[:] = 0.0
-        W[:] = 0.0
-        x[:] = x0
-        hstate[:] = 0.0
-        qprev[:] = qprev0
-        qd0[:] = x0[n:]
-        for i in range(L):
-            Vline[i, :] = V_hold
-            Sline[i, :] = sat_hold
-            Iline[i] = -1
-        S[0].fill(0.0)
-        S[1].fill(0.0)
-        S[2].fill(0.0)
-        S[3].fill(0.0)
-        S[4].fill(0.0)
-        S[5].fill(0.0)
-        S[6].fill(0.0)
-        S[7].fill(0.0)
-        S[8].fill(0.0)
-        S[9].fill(0.0)
-        S[10].fill(0.0)
-        S[11].fill(0.0)
-        S[12].fill(0.0)
-        S[13].fill(0.0)
-        S[14].fill(0.0)
-        Kst[:] = 0.0
-        W2[:] = 0.0
-        f[:] = 0.0
-        IF[0][:] = 0.0
-        IF[1][:] = np.eye(n)
-        IF[2][:] = np.eye(n)
-        IF[3][:] = 0.0
-        IF[4][:] = 0.0
-        IF[5][:] = 0.0
-        Vh[:] = 0.0
-        chain[8].fill(0.0)
-        C[8].fill(0.0)
-        P = (chain[0], chain[1], chain[2], chain[3], mass[b], com[b], Ic[b], chain[7], chain[8], Jr[b], Dm[b],
-             gain[b], cpos, cneg, band)
-        status[b] = _k.digital_run(
-            0, K, K, Ts, t_end, P, C, num, den, qd_s, qdd_s, qddd_s, delay, qres, vel_mode, Vmax, sat_on, rtol,
-            atol, qb, qdb, 1, False, use_if, x, hstate, E, W, qprev, qd0, Vline, Sline, Iline, S, Kst, W2, f, IF,
-            Vh, Qm, Qde, Es[b], Ws, Vv, Us, Vcs, Vks, Vas[b], Sats[b], Aidx, Tout, Xout[b], QDD, Vout, Oidx,
-            stats[b], info[b], finfo[b])
+        _reset(w, start, base, loop.model)
+        P = PlantBundle(base.parent, base.placement_rotation, base.placement_translation, base.axis,
+                        plants.mass[b], plants.com[b], plants.inertia_com[b], base.gravity, base.work,
+                        plants.reflected_inertia[b], plants.reflected_damping[b], plants.voltage_gain[b],
+                        base.coulomb_pos, base.coulomb_neg, base.coulomb_band)
+        rec = SampleRecord(r.q_measured, r.qd_estimate, out.error[b], r.compensator_output, r.v, r.u, r.V_command,
+                           r.V, out.V_applied[b], out.saturated[b], r.applied_index)
+        dout = DigitalOutput(o.t, out.x[b], o.qdd, o.V, o.sample)
+        it = Integrator(t.x, t.f, t.step_proposals, t.rtol, t.atol, t.q_bound, t.qd_bound, t.stages, t.stage_input,
+                        t.x_new, t.f_new, t.error_5, t.stage_state, t.v_start, t.v_new, t.error_3, out.counters[b],
+                        out.failure[b], out.failure_time[b])
+        out.status[b] = _k.digital_run(0, loop.n_samples, loop, w.ctrl, Dynamics(P, w.V, w.scratch), it, w.IF, rec,
+                                       dout)
 
 
 # --------------------------------------------------------------------------- configurations
@@ -220,7 +292,8 @@ def _build_config(ctx: SweepContext, config: dict) -> _Config:
     from ..design.drive_loop import analyze_drive_loop
     from ..models.compiled import _rotation_from_z
     from ..report.reproduce import hold_pose
-    from ..simulate.engine import _controller_bundle, payload_placement
+    from ..simulate.bundles import controller_model, plant_bundle
+    from ..simulate.engine import payload_placement
     from .spec import apply_overrides, build_study
 
     # validated (Study.check) by plan_sweep before the sweep started: here it is only built
@@ -248,7 +321,6 @@ def _build_config(ctx: SweepContext, config: dict) -> _Config:
     V_hold, sat_hold = law.hold_voltage(x0[:n], x0[n:], qdd_s[0])
     params = base.arm.chain_parameters()
     z = params.z_aligned()
-    chain = z.kernel_args()
     # where a payload sits (as mismatched_plant), then z-aligned
     placement = payload_placement(base.arm)
     Q_last = _rotation_from_z(params.axis[-1])
@@ -256,17 +328,18 @@ def _build_config(ctx: SweepContext, config: dict) -> _Config:
     rho = float(analyze_drive_loop(controller, model, pose, delay_samples=opts.delay_samples,
                                    velocity=opts.velocity).max_pole_magnitude)
     q_d_out, _, _ = traj.evaluate(np.append(t_samples, T))
-    arrays = {
-        "chain": tuple(np.ascontiguousarray(a) for a in chain[:8]) + (np.array(chain[8]),),
-        "C": _controller_bundle(model), "num": np.ascontiguousarray(controller.num, dtype=float),
-        "den": np.ascontiguousarray(controller.den, dtype=float), "q_s": np.ascontiguousarray(q_s),
-        "qd_s": np.ascontiguousarray(qd_s), "qdd_s": np.ascontiguousarray(qdd_s),
-        "qres": np.zeros(n) if qres is None else np.array(qres, dtype=float), "Vmax": Vmax,
-        "x0": np.array(x0, dtype=float), "qprev0": np.array(law.measure(x0[:n]), dtype=float),
-        "V_hold": np.array(V_hold, dtype=float), "sat_hold": np.array(sat_hold, dtype=np.bool_),
-        "cpos": np.array(m.coulomb_pos / m.r, dtype=float), "cneg": np.array(m.coulomb_neg / m.r, dtype=float),
-        "band": float(base.coulomb_velocity_band), "t_samples": t_samples, "q_d_out": q_d_out,
-    }
+    loop = DigitalLoop(
+        n_samples=K, Ts=Ts, t_end=T, model=controller_model(model),
+        num=np.ascontiguousarray(controller.num, dtype=float), den=np.ascontiguousarray(controller.den, dtype=float),
+        q_desired=np.ascontiguousarray(q_s), qd_desired=np.ascontiguousarray(qd_s),
+        qdd_desired=np.ascontiguousarray(qdd_s), delay=int(opts.delay_samples),
+        q_resolution=np.zeros(n) if qres is None else np.array(qres, dtype=float),
+        velocity_mode=0 if opts.velocity == "sampled" else 1, V_max=Vmax, saturate=bool(opts.saturate),
+        points_per_interval=1, reuse_plant_factor=False)
+    start = BatchStart(np.array(x0, dtype=float), np.array(law.measure(x0[:n]), dtype=float),
+                       np.array(V_hold, dtype=float), np.array(sat_hold, dtype=np.bool_))
+    # the simulated plant before the mismatch: its chain and Coulomb friction (the rest is per run)
+    arrays = {"base": plant_bundle(base), "loop": loop, "start": start, "t_samples": t_samples, "q_d_out": q_d_out}
     sv = study.simulation_values
     basevals = {
         "mass": np.array(z.mass), "com": np.array(z.com), "Ic": np.array(z.inertia_com),
@@ -276,8 +349,6 @@ def _build_config(ctx: SweepContext, config: dict) -> _Config:
         "values": {"mass_scale": np.array(sv["mass_scale"]), "payload_kg": float(sv["payload_kg"]),
                    "payload_com_m": np.array(sv["payload_com_m"], dtype=float),
                    **{k: np.array(sv[k]) for k, _ in _MOTOR_KEYS}},
-        "delay": int(opts.delay_samples), "vel_mode": 0 if opts.velocity == "sampled" else 1,
-        "saturate": bool(opts.saturate),
     }
     return _Config(study, None, n, K, Ts, T, rho, arrays, basevals)
 
@@ -372,7 +443,6 @@ def _run_group(ctx: SweepContext, cfg: _Config, items: list, rows: dict) -> None
     if B == 0:
         return
     a = cfg.arrays
-    b = cfg.base
     Es = np.zeros((B, K, n))
     Vas = np.zeros((B, K, n))
     Sats = np.zeros((B, K, n), dtype=np.bool_)
@@ -381,12 +451,12 @@ def _run_group(ctx: SweepContext, cfg: _Config, items: list, rows: dict) -> None
     info = np.zeros((B, 4), dtype=np.int64)
     finfo = np.zeros((B, 1))
     stats = np.zeros((B, 3), dtype=np.int64)
-    digital_batch(a["chain"], np.array(P["mass"]), np.array(P["com"]), np.array(P["Ic"]), np.array(P["Jr"]),
-                  np.array(P["Dm"]), np.array(P["gain"]), a["cpos"], a["cneg"], a["band"], a["C"], a["num"],
-                  a["den"], a["q_s"], a["qd_s"], a["qdd_s"], cfg.Ts, cfg.T, b["delay"], a["qres"], b["vel_mode"],
-                  a["Vmax"], b["saturate"], plan.rtol, plan.atol, DEFAULT_Q_BOUND, DEFAULT_QD_BOUND, True,
-                  a["x0"], a["qprev0"], a["V_hold"], a["sat_hold"], Es, Vas, Sats, Xout, status, info, finfo,
-                  stats)
+    loop = a["loop"]
+    plants = BatchPlants(np.array(P["mass"]), np.array(P["com"]), np.array(P["Ic"]), np.array(P["Jr"]),
+                         np.array(P["Dm"]), np.array(P["gain"]))
+    work = batch_work(K, n, loop.num.shape[1], loop.delay, plan.rtol, plan.atol, DEFAULT_Q_BOUND, DEFAULT_QD_BOUND)
+    digital_batch(a["base"], plants, loop, a["start"], work,
+                  BatchOutput(Es, Vas, Sats, Xout, status, info, finfo, stats))
     t_out = np.append(a["t_samples"], cfg.T)
     rho = cfg.spectral_radius
     for i, (run, g, values, fast) in enumerate(good):
