@@ -79,6 +79,51 @@ def test_integrator_has_order_eight(puma, use_if):
     assert np.all((rates > 7.5) & (rates < 8.7)), (errs, rates)
 
 
+def test_integrator_order_against_a_known_solution(puma):
+    """Fixed DOP853 steps of the continuous computed-torque loop (kernels._dop853_step with the law
+    at every stage) on the PUMA 560 with its exact model: the plant is nonlinear, but the law
+    makes the tracking error obey ``e'' + Kd e' + Kp e = 0``, so the state is known in closed
+    form, ``q = q_d - e``, ``qd = qd_d - e'`` (here ``wn = 20 rad/s``, damping 0.6, sinusoidal
+    ``q_d``). The global error's slope against h, fitted over five step sizes, is the order."""
+    n = 6
+    Kp, Kd = np.full(n, 400.0), np.full(n, 24.0)
+    sigma, wd = 12.0, 16.0                                   # 0.6 * 20 and 20 * sqrt(1 - 0.6^2), 1/s
+    traj = dfl.simulate.sinusoid(np.full(n, 0.3), np.full(n, 0.8), offset=0.1, phase=np.linspace(0.0, 1.0, n),
+                                 n_joints=n)
+    law = bundles.ContinuousLaw(bundles.controller_model(puma), traj.kernel_spec(), Kp, Kd, np.full(n, 1e9), False)
+    e0, ed0 = np.linspace(0.02, -0.03, n), np.linspace(-0.1, 0.2, n)
+    c2 = (ed0 + sigma * e0) / wd
+
+    def exact(t):
+        q_d, qd_d, _ = traj.evaluate(np.array([t]))
+        c, s = np.cos(wd * t), np.sin(wd * t)
+        e = np.exp(-sigma * t) * (e0 * c + c2 * s)
+        ed = np.exp(-sigma * t) * ((wd * c2 - sigma * e0) * c - (sigma * c2 + wd * e0) * s)
+        return np.concatenate([q_d[0] - e, qd_d[0] - ed])
+
+    def fixed_steps(T, N):
+        dyn = bundles.Dynamics(engine._plant_bundle(puma), np.zeros(n), engine._scratch(n))
+        it = bundles.integrator(exact(0.0), 1.0, 1.0)
+        h = T / N
+        for k in range(N):
+            kernels._rhs(k * h, it.x, dyn, law, it.f)
+            err, ok = kernels._dop853_step(k * h, h, dyn, law, None, it)
+            assert ok and np.isfinite(err)
+            it.x[:] = it.x_new
+        return it.x
+
+    T = 0.4
+    # the closed form is the loop's solution: 2000 steps reach it to rounding (observed 9e-15)
+    assert np.abs(fixed_steps(T, 2000) - exact(T)).max() < 1e-13
+    Ns = np.array([8, 12, 16, 24, 32])
+    errs = np.array([np.abs(fixed_steps(T, N) - exact(T)).max() for N in Ns])
+    slope = np.polyfit(np.log(T / Ns), np.log(errs), 1)[0]
+    # global error ~ C h^8 (+ h^9 terms): observed pairwise slopes 8.1-8.2 and a fitted 8.13; 7.7 .. 8.5
+    # excludes orders 7 and 9. The finest error (1.7e-13) stays 20x above the rounding floor.
+    assert errs[-1] > 5e-14, errs
+    assert 7.7 < slope < 8.5, (errs, slope)
+
+
 # ------------------------------------------------------------------ inputs that must matter
 PF = dfl.puma560(coulomb=True)
 P_PF = engine._plant_bundle(PF)
