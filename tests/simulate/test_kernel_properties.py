@@ -8,7 +8,7 @@ from scipy.integrate import solve_ivp
 
 import dfl
 from dfl.models import compiled as C
-from dfl.simulate import engine, kernels
+from dfl.simulate import bundles, engine, kernels
 
 
 # ------------------------------------------------------------------ DOP853 tableau
@@ -39,25 +39,23 @@ def puma():
 
 def _fixed_steps(puma, x0, V, T, N, use_if):
     """N fixed DOP853 steps of T/N through kernels._dop853_step (the integrator's own step)."""
-    P = engine._plant_bundle(puma)
-    S = engine._scratch(6)
-    K, W2, f = np.zeros((13, 12)), np.zeros((8, 12)), np.zeros(12)
-    IF = engine._if_buffers(6)
-    stats = np.zeros(3, np.int64)
-    x = x0.copy()
+    dyn = bundles.Dynamics(engine._plant_bundle(puma), V, engine._scratch(6))
+    P, S = dyn.plant, dyn.scratch
+    it = bundles.integrator(x0.copy(), 1e-8, 1e-8)
+    IF = bundles.exponential_integrator(6, use_if)
     h = T / N
     for k in range(N):
-        kernels._rhs(k * h, x, P, None, V, S, f)
+        kernels._rhs(k * h, it.x, dyn, None, it.f)
         if use_if:
-            S[8][:] = x[:6]
-            S[9][:] = x[6:]
-            assert kernels._plant_factor(P, S[8], S[9], S[0], S[1], S[10])
-            kernels._damping_modes(S[0], P[10], IF)
-            IF[5][1] = 0.0  # the modes changed: rebuild the phi table
-        err, ok = kernels._dop853_step(k * h, x, f, h, IF, use_if, P, None, V, S, K, W2, 1e-8, 1e-8, stats)
+            S.q[:] = it.x[:6]
+            S.qd[:] = it.x[6:]
+            assert kernels._plant_factor(P, S)
+            kernels._damping_modes(S.inertia, P.reflected_damping, IF)
+            IF.phi_key[1] = 0.0  # the modes changed: rebuild the phi table
+        err, ok = kernels._dop853_step(k * h, h, dyn, None, IF, it)
         assert ok and np.isfinite(err)
-        x = W2[1].copy()
-    return x
+        it.x[:] = it.x_new
+    return it.x.copy()
 
 
 @pytest.mark.parametrize("use_if", [False, True])
@@ -79,6 +77,51 @@ def test_integrator_has_order_eight(puma, use_if):
     # finest error (6e-13) stays far above rounding (~1e-15)
     assert errs[-1] > 1e-13, errs
     assert np.all((rates > 7.5) & (rates < 8.7)), (errs, rates)
+
+
+def test_integrator_order_against_a_known_solution(puma):
+    """Fixed DOP853 steps of the continuous computed-torque loop (kernels._dop853_step with the law
+    at every stage) on the PUMA 560 with its exact model: the plant is nonlinear, but the law
+    makes the tracking error obey ``e'' + Kd e' + Kp e = 0``, so the state is known in closed
+    form, ``q = q_d - e``, ``qd = qd_d - e'`` (here ``wn = 20 rad/s``, damping 0.6, sinusoidal
+    ``q_d``). The global error's slope against h, fitted over five step sizes, is the order."""
+    n = 6
+    Kp, Kd = np.full(n, 400.0), np.full(n, 24.0)
+    sigma, wd = 12.0, 16.0                                   # 0.6 * 20 and 20 * sqrt(1 - 0.6^2), 1/s
+    traj = dfl.simulate.sinusoid(np.full(n, 0.3), np.full(n, 0.8), offset=0.1, phase=np.linspace(0.0, 1.0, n),
+                                 n_joints=n)
+    law = bundles.ContinuousLaw(bundles.controller_model(puma), traj.kernel_spec(), Kp, Kd, np.full(n, 1e9), False)
+    e0, ed0 = np.linspace(0.02, -0.03, n), np.linspace(-0.1, 0.2, n)
+    c2 = (ed0 + sigma * e0) / wd
+
+    def exact(t):
+        q_d, qd_d, _ = traj.evaluate(np.array([t]))
+        c, s = np.cos(wd * t), np.sin(wd * t)
+        e = np.exp(-sigma * t) * (e0 * c + c2 * s)
+        ed = np.exp(-sigma * t) * ((wd * c2 - sigma * e0) * c - (sigma * c2 + wd * e0) * s)
+        return np.concatenate([q_d[0] - e, qd_d[0] - ed])
+
+    def fixed_steps(T, N):
+        dyn = bundles.Dynamics(engine._plant_bundle(puma), np.zeros(n), engine._scratch(n))
+        it = bundles.integrator(exact(0.0), 1.0, 1.0)
+        h = T / N
+        for k in range(N):
+            kernels._rhs(k * h, it.x, dyn, law, it.f)
+            err, ok = kernels._dop853_step(k * h, h, dyn, law, None, it)
+            assert ok and np.isfinite(err)
+            it.x[:] = it.x_new
+        return it.x
+
+    T = 0.4
+    # the closed form is the loop's solution: 2000 steps reach it to rounding (observed 9e-15)
+    assert np.abs(fixed_steps(T, 2000) - exact(T)).max() < 1e-13
+    Ns = np.array([8, 12, 16, 24, 32])
+    errs = np.array([np.abs(fixed_steps(T, N) - exact(T)).max() for N in Ns])
+    slope = np.polyfit(np.log(T / Ns), np.log(errs), 1)[0]
+    # global error ~ C h^8 (+ h^9 terms): observed pairwise slopes 8.1-8.2 and a fitted 8.13; 7.7 .. 8.5
+    # excludes orders 7 and 9. The finest error (1.7e-13) stays 20x above the rounding floor.
+    assert errs[-1] > 5e-14, errs
+    assert 7.7 < slope < 8.5, (errs, slope)
 
 
 # ------------------------------------------------------------------ inputs that must matter
@@ -195,7 +238,7 @@ def _plant_acc(P, q=Q, qd=None, V=None):
     qd = np.array([0.004, -0.004, 0.03, -0.03, 0.0, 0.5]) if qd is None else qd
     V = np.array([5.0, 20.0, 3.0, 1.0, -1.0, 0.5]) if V is None else V
     out = np.empty(6)
-    assert kernels.plant_acceleration(P, q, qd, V, out)
+    assert kernels.plant_acceleration(bundles.PlantBundle._make(P), q, qd, V, out)
     return out
 
 
@@ -229,9 +272,8 @@ def test_every_input_changes_integrate_held():
 
     def run(x0, V, t1, use_if):
         x = x0.copy()
-        st = kernels.integrate_held(P, x, V, 0.0, t1, 1e-10, 1e-12, use_if, engine._scratch(6), np.zeros((13, 12)),
-                                    np.zeros((8, 12)), np.zeros(12), engine._if_buffers(6), np.zeros(2),
-                                    np.zeros(3, np.int64), np.zeros(4, np.int64), np.zeros(1))
+        st = kernels.integrate_held(0.0, t1, bundles.Dynamics(P, V, engine._scratch(6)),
+                                    bundles.integrator(x, 1e-10, 1e-12), bundles.exponential_integrator(6, use_if))
         assert st == 0
         return x
 
