@@ -247,9 +247,11 @@ class Study:
         def tup(v):
             return None if v is None else tuple(float(x) for x in _joint_array(v, self.n))
 
+        def weight(v):  # an LQR weight: one number stays one (DesignSpec.lqr_weights reports it so)
+            return None if v is None else tup(v) if isinstance(v, list) else float(v)
+
         kw: dict[str, Any] = {
-            "q1": None if d.q1 is None else float(d.q1), "rho": None if d.rho is None else float(d.rho),
-            "q2": None if d.q2 is None else float(d.q2), "Kp": tup(d.Kp), "Kd": tup(d.Kd),
+            "q1": weight(d.q1), "rho": weight(d.rho), "q2": weight(d.q2), "Kp": tup(d.Kp), "Kd": tup(d.Kd),
             "wn": tup(d.wn_rad_s), "zeta": tup(d.zeta), "n_joints": self.n,
             "factor_range": tuple(float(f) for f in d.factor_range), "Ts": d.fixed_Ts_s,
             "methods": tuple(d.methods), "prewarp_rad_s": float(d.prewarp_rad_s),
@@ -513,14 +515,19 @@ class Study:
 
     @cached_property
     def design_values(self) -> dict:
-        """``[design]`` as plain values (per-joint gains as arrays, ``Ts_s`` None for "auto", ``gains`` the
+        """``[design]`` as plain values (per-joint gains as arrays, LQR weights as given: a number or an
+        array, ``Ts_s`` None for "auto", ``gains`` the
         way: ``"lqr"``, ``"pd"`` or ``"wn"``). Prefer :attr:`schema` ``.design`` and :meth:`design_spec`."""
         d = self.schema.design
 
         def arr(v):
             return None if v is None else _joint_array(v, self.n)
 
-        return {"gains": d.gain_way, "q1": d.q1, "q2": d.q2, "rho": d.rho, "Kp": arr(d.Kp), "Kd": arr(d.Kd),
+        def weight(v):
+            return arr(v) if isinstance(v, list) else v
+
+        return {"gains": d.gain_way, "q1": weight(d.q1), "q2": weight(d.q2), "rho": weight(d.rho),
+                "Kp": arr(d.Kp), "Kd": arr(d.Kd),
                 "wn_rad_s": arr(d.wn_rad_s), "zeta": arr(d.zeta),
                 "factor_range": tuple(float(f) for f in d.factor_range), "Ts_s": d.fixed_Ts_s,
                 "methods": tuple(d.methods), "prewarp_rad_s": float(d.prewarp_rad_s),

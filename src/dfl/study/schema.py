@@ -238,14 +238,15 @@ class DesignSection(_Section):
     """``[design]``: gains (exactly one way), sampling period, discretization, delays.
 
     Give the gains one way: LQR weights ``q1`` and ``rho`` (and optionally ``q2``),
-    or ``Kp`` and ``Kd``, or ``wn_rad_s`` and ``zeta``. Omit all of them for the
-    paper's LQR weights ``q1 = 1e6, rho = 1, q2 = 0`` (K = [1000, 44.72]). The
-    defaults of the other keys are those of :class:`dfl.design.pipeline.DesignSpec`.
+    or ``Kp`` and ``Kd``, or ``wn_rad_s`` and ``zeta``; each one number for all
+    joints or one per joint. Omit all of them for the paper's LQR weights
+    ``q1 = 1e6, rho = 1, q2 = 0`` (K = [1000, 44.72]). The defaults of the other keys
+    are those of :class:`dfl.design.pipeline.DesignSpec`.
     """
 
-    q1: float | None = _f(None, unit="1/rad^2", desc="LQR weight on the position error, > 0 (with rho)")
-    q2: float | None = _f(None, unit="s^2/rad^2", desc="LQR weight on the velocity error, >= 0 (default 0)")
-    rho: float | None = _f(None, unit="s^4/rad^2", desc="LQR weight on the outer-loop input v, > 0 (with q1)")
+    q1: PerJoint | None = _f(None, unit="1/rad^2", desc="LQR weight on the position error, > 0 (with rho)")
+    q2: PerJoint | None = _f(None, unit="s^2/rad^2", desc="LQR weight on the velocity error, >= 0 (default 0)")
+    rho: PerJoint | None = _f(None, unit="s^4/rad^2", desc="LQR weight on the outer-loop input v, > 0 (with q1)")
     Kp: PerJoint | None = _f(None, unit="1/s^2", desc="PD position gain, > 0 (with Kd)")
     Kd: PerJoint | None = _f(None, unit="1/s", desc="PD velocity gain, > 0 (with Kp)")
     wn_rad_s: PerJoint | None = _f(None, unit="rad/s", desc="closed-loop natural frequency, > 0 (with zeta)")
@@ -267,9 +268,9 @@ class DesignSection(_Section):
     compare_Ts_s: list[float] = _f([0.02], unit="s", desc="further sampling periods analysed with every method "
                                                           "and delay, each > 0")
 
-    _check_q1 = _per_joint_check("q1", lower=0.0, unit="1/rad^2", scalar=True)
-    _check_rho = _per_joint_check("rho", lower=0.0, scalar=True)
-    _check_q2 = _per_joint_check("q2", lower=0.0, strict=False, scalar=True)
+    _check_q1 = _per_joint_check("q1", lower=0.0, unit="1/rad^2")
+    _check_rho = _per_joint_check("rho", lower=0.0)
+    _check_q2 = _per_joint_check("q2", lower=0.0, strict=False)
     _check_Kp = _per_joint_check("Kp", lower=0.0, unit="1/s^2")
     _check_Kd = _per_joint_check("Kd", lower=0.0, unit="1/s")
     _check_wn = _per_joint_check("wn_rad_s", lower=0.0, unit="rad/s")

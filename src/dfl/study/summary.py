@@ -22,7 +22,8 @@ def study_summary(study) -> str:
         from ..design.gains import PAPER_Q1, PAPER_Q2, PAPER_RHO
         q1, q2, rho = (PAPER_Q1 if dv["q1"] is None else dv["q1"], PAPER_Q2 if dv["q2"] is None else dv["q2"],
                        PAPER_RHO if dv["rho"] is None else dv["rho"])
-        how = f"LQR q1 = {q1:g}, q2 = {q2:g}, rho = {rho:g}" + (" (paper)" if dv["q1"] is None else "")
+        how = (f"LQR q1 = {_weight_text(q1)}, q2 = {_weight_text(q2)}, rho = {_weight_text(rho)}"
+               + (" (paper)" if dv["q1"] is None else ""))
     else:
         how = {"pd": "PD gains", "wn": "natural frequency and damping"}[dv["gains"]]
     gains = f"{how} -> Kp = {kp}, Kd = {kd}"
@@ -58,6 +59,14 @@ def _locked_text(lj) -> str:
     if lj.value is None:
         return f"{lj.name} (neutral)"
     return f"{lj.name} at {lj.value:.4g} {'m' if lj.type == 'prismatic' else 'rad'}"
+
+
+def _weight_text(value) -> str:
+    """An LQR weight: one number (``%g``), or the range of its per-joint values."""
+    if np.ndim(value) == 0:
+        return f"{float(value):g}"
+    lo, hi = float(np.min(value)), float(np.max(value))
+    return f"{lo:g}" if math.isclose(lo, hi) else f"{lo:g}..{hi:g}"
 
 
 def _range_text(values: np.ndarray) -> str:
