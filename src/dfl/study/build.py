@@ -460,12 +460,16 @@ class Study:
         ``options``, ``gains``, ``trajectory`` replace the study's
         :meth:`simulation_options`, :meth:`gains` and :meth:`trajectory`;
         ``overrides``: keyword arguments passed on (``duration`` in s, ``output``,
-        ``backend``, ``progress``, ...), replacing the study's.
+        ``backend``, ``progress``, ...), replacing the study's. Without ``options`` and
+        ``gains`` the controller is the study's own :meth:`controller` (built once).
         """
         from ..simulate import simulate_digital
+        controller = self.controller() if options is None and gains is None else None
         opts, gains, plant, traj, duration, kw = self._run_setup(options, gains, trajectory, overrides,
                                                                  "digital_kwargs")
-        return simulate_digital(plant, opts.controller(gains), gains, traj, duration, **kw)
+        if controller is None:
+            controller = opts.controller(gains)
+        return simulate_digital(plant, controller, gains, traj, duration, **kw)
 
     def simulate_continuous(self, *, options: SimulationOptions | None = None, gains=None, trajectory=None,
                             **overrides):
