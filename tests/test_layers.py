@@ -124,7 +124,7 @@ def test_the_graph_is_read():
     # the parser sees the imports it must: a module-level one, one inside a function, a relative one
     assert "dfl.study.schema" in GRAPH["dfl.study.build"]
     assert "dfl.study.load" in GRAPH["dfl.sweep.spec"]
-    assert {"dfl.study", "dfl.report.reproduce"} <= GRAPH["dfl.cli"]
+    assert {"dfl.study", "dfl.report.reproduce"} <= GRAPH["dfl.cli.paper"]   # inside functions, relative
     assert "dfl.models.arm" not in GRAPH["dfl.study.build"]   # only under TYPE_CHECKING there
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [{"a", "b", "c"}]
 

@@ -1,0 +1,114 @@
+"""``dfl sweep``: many runs of a study on Dask (Monte Carlo, sampling-period maps)."""
+
+from __future__ import annotations
+
+import sys
+
+__all__: list[str] = []
+
+
+# ----------------------------------------------------------------------------- sweep
+def _add_sweep(sub) -> None:
+    p = sub.add_parser("sweep", help="many runs of a study on Dask: Monte Carlo, sampling-period maps",
+                       description="Run the [sweep] section of a study file (grid x random draws of any of its "
+                                   "keys) on Dask: a local cluster of one single-threaded worker process per "
+                                   "core, an existing cluster (--scheduler), or serially (--workers 0). Writes "
+                                   "runs.parquet (one row per run), summary.json, figures, report.md and "
+                                   "report.html (one self-contained page, `dfl report DIR` renders it again); the "
+                                   "output directory appears atomically when every run is done, and an "
+                                   "interrupted sweep continues with --resume. Without STUDY.toml: the template "
+                                   "of `dfl init --sweep` (PUMA 560 robustness, 200 runs).")
+    p.add_argument("config", nargs="?", metavar="STUDY.toml", help="study file with a [sweep] section")
+    p.add_argument("--out", default="out-sweep", metavar="DIR", help="output directory (default: out-sweep)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="local worker processes (default: one per core); 0 runs in this process, serially")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="use an existing Dask cluster, e.g. tcp://host:8786")
+    p.add_argument("--runs", type=int, metavar="N", help="random draws per grid point (overrides sweep.runs)")
+    p.add_argument("--seed", type=int, metavar="S", help="seed of the draws (overrides sweep.seed)")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted sweep into --out")
+    p.add_argument("--batch-runs", type=int, metavar="N", help="runs per task (default: automatic; the table "
+                                                               "does not depend on it)")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.set_defaults(func=_run_sweep)
+
+
+class _SweepProgress:
+    """Runs done, runs/s and time left on stderr (one updating line on a terminal)."""
+
+    def __init__(self, enabled: bool = True, stream=None):
+        self.stream = stream or sys.stderr
+        self.enabled = enabled
+        self.tty = getattr(self.stream, "isatty", lambda: False)()
+        self.first: int | None = None
+        self.last_tenth = -1
+
+    def __call__(self, done: int, total: int, elapsed: float) -> None:
+        if not self.enabled:
+            return
+        if self.first is None:
+            self.first = done
+        new = done - self.first
+        rate = new / elapsed if elapsed > 0 and new > 0 else 0.0
+        left = f"{(total - done) / rate:.0f} s left" if rate > 0 else "starting"
+        text = f"[{done / total:4.0%}] {done}/{total} runs, {rate:.0f} runs/s, {left}"
+        if self.tty:
+            self.stream.write(f"\r{text:<60s}" + ("\n" if done == total else ""))
+            self.stream.flush()
+        elif int(10 * done / total) != self.last_tenth:
+            self.last_tenth = int(10 * done / total)
+            self.stream.write(text + "\n")
+            self.stream.flush()
+
+
+def _run_sweep(args) -> int:
+    import contextlib
+    import os
+
+    from ..study import load_study
+    from ..sweep.runner import local_cluster, preflight, run_sweep
+    from ..sweep.spec import template_text
+
+    if args.workers is not None and args.workers < 0:
+        raise ValueError(f"--workers must be an integer >= 0, got {args.workers}")
+    if args.workers is not None and args.scheduler:
+        raise ValueError("give --workers (a local cluster) or --scheduler (an existing one), not both")
+    if args.batch_runs is not None and args.batch_runs < 1:
+        raise ValueError(f"--batch-runs must be an integer >= 1, got {args.batch_runs}")
+    if args.config:
+        study = load_study(args.config)
+    else:
+        from ..study import builtin_study_path, parse_study
+        study = parse_study(template_text(), builtin_study_path("puma560").parent, "dfl init --sweep template")
+    plan = preflight(study, args.out, runs=args.runs, seed=args.seed, resume=args.resume)   # before any work
+    workers = (os.cpu_count() or 1) if args.workers is None and not args.scheduler else args.workers
+    where = (f"scheduler {args.scheduler}" if args.scheduler else "this process" if workers == 0 else
+             f"{workers} local worker process{'es' if workers != 1 else ''}")
+    if not args.quiet:
+        print(f"dfl sweep: {plan.total} runs ({plan.n_grid_points} grid point(s) x {plan.runs_per_point} "
+              f"draw(s)) on {where}", file=sys.stderr)
+    progress = _SweepProgress(enabled=not args.quiet)
+    with contextlib.ExitStack() as stack:
+        client = None
+        if args.scheduler or workers:
+            from dask.distributed import Client
+            if args.scheduler:
+                client = stack.enter_context(Client(args.scheduler))
+            else:
+                cluster = stack.enter_context(local_cluster(workers))
+                client = stack.enter_context(Client(cluster))
+        try:
+            result = run_sweep(study, args.out, client=client, runs=args.runs, seed=args.seed, resume=args.resume,
+                               batch_runs=args.batch_runs, progress=progress, plan=plan)
+        except KeyboardInterrupt:
+            from ..sweep.store import partial_dir
+            print(f"\ndfl sweep: interrupted; {args.out} was not written. The runs done so far are in "
+                  f"{partial_dir(args.out)}: continue with `dfl sweep {args.config or ''} --out {args.out} "
+                  f"--resume`", file=sys.stderr)
+            return 130
+    s = result.summary
+    print(f"dfl sweep: {result.total_runs} runs in {result.out_dir} ({result.wall_time_s:.1f} s, "
+          f"{result.runs_executed} run now): {', '.join(result.files)}")
+    print("  status:   " + ", ".join(f"{k} {v}" for k, v in s["status_counts"].items()))
+    print("  verdicts: " + ", ".join(f"{k} {v}" for k, v in s["verdict_counts"].items()))
+    print(f"  report   {result.out_dir / 'report.md'}, {result.out_dir / 'report.html'}")
+    return 0
