@@ -50,6 +50,9 @@ def run(args, env=None, timeout=900) -> tuple[float, float]:
 def environment(cache_dir: str | None) -> dict:
     env = dict(os.environ)
     env.pop("NUMBA_CACHE_DIR", None)
+    # an installed package has its bytecode compiled (pip does it); without this a sandbox's
+    # PYTHONDONTWRITEBYTECODE=1 would make every start compile dfl's ~100 modules from source
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     if cache_dir is not None:
         env["NUMBA_CACHE_DIR"] = cache_dir
     return env
@@ -100,6 +103,10 @@ def main(argv=None) -> None:
     ap.add_argument("--skip-reproduce", action="store_true", help="only start-up and compile times")
     args = ap.parse_args(argv)
     dfl = [sys.executable, "-m", "dfl"]
+    import compileall
+
+    import dfl as _dfl
+    compileall.compile_dir(os.path.dirname(_dfl.__file__), quiet=1)   # as pip install does
     from dfl.study import builtin_study_path
     study = str(builtin_study_path("puma560"))
 

@@ -216,3 +216,40 @@ def test_check_limits_until_is_validated():
 def test_bad_trajectory_input(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_limit_check_times_contain_every_velocity_root_scipy_finds(seed):
+    # the candidate times (batched companion eigenvalues, numpy only) against scipy's PPoly roots,
+    # an independent root finder, on random quintic pieces with some pieces of lower degree and
+    # some holding still; every root scipy finds must be a candidate to ~1e-12 s (simple roots
+    # are well conditioned; the tolerance is a few hundred ulps of the piece times)
+    from scipy.interpolate import PPoly
+
+    from dfl.simulate.trajectory_limits import _pp_candidate_times
+
+    rng = np.random.default_rng(seed)
+    m, n = 7, 3
+    breaks = np.cumsum(np.r_[0.0, rng.uniform(0.2, 1.5, m)])
+    coefs = rng.normal(size=(m, 6, n))
+    coefs[1, 4:, :] = 0.0           # a cubic piece
+    coefs[2, 2:, 1] = 0.0           # a linear piece (constant velocity: no root)
+    coefs[3, 1:, 2] = 0.0           # a piece holding still
+    until = breaks[-1] - 0.1
+    ours = _pp_candidate_times(breaks, coefs, until)
+    c = np.ascontiguousarray(coefs[:, ::-1, :].transpose(1, 0, 2))
+    ref = PPoly(c, breaks, extrapolate=False).derivative().roots(discontinuity=False, extrapolate=False)
+    expected = np.concatenate([np.asarray(r, float) for r in ref])
+    expected = expected[np.isfinite(expected) & (expected <= until)]
+    assert expected.size > 5
+    gaps = np.min(np.abs(expected[:, None] - ours[None, :]), axis=1)
+    assert gaps.max() < 1e-12
+    assert ours[0] == 0.0 and ours[-1] == until and np.all(np.diff(ours) > 0)
+    # every candidate is a breakpoint, an end, or a root of some joint's velocity on its piece
+    piece = np.clip(np.searchsorted(breaks, ours, side="right") - 1, 0, m - 1)
+    x = ours - breaks[piece]
+    qd = sum((p + 1) * coefs[piece, p + 1, :] * x[:, None] ** p for p in range(5))
+    scale = sum(np.abs((p + 1) * coefs[piece, p + 1, :]) * np.abs(x[:, None]) ** p for p in range(5)) + 1e-300
+    at_root = np.min(np.abs(qd) / scale, axis=1) < 1e-9
+    at_break = np.min(np.abs(ours[:, None] - breaks[None, :]), axis=1) == 0.0
+    assert np.all(at_root | at_break | (ours == until))

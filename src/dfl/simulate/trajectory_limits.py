@@ -18,15 +18,38 @@ __all__ = ["check_limits"]
 def _pp_candidate_times(breaks: np.ndarray, coefs: np.ndarray, until: float) -> np.ndarray:
     """Times in ``[0, until]`` at which some joint's position can be extreme, s.
 
-    ``0``, ``until``, the breakpoints and the real roots of every joint's ``qd_d``
-    (``scipy.interpolate.PPoly``); outside the breakpoints the trajectory holds, so
-    these include the minimum and the maximum of each joint over the interval.
-    """
-    from scipy.interpolate import PPoly
+    ``0``, ``until``, the breakpoints and the real roots of every joint's ``qd_d`` on
+    every piece; outside the breakpoints the trajectory holds, so these include the
+    minimum and the maximum of each joint over the interval.
 
-    c = np.ascontiguousarray(coefs[:, ::-1, :].transpose(1, 0, 2))     # descending powers, (6, m, n)
-    roots = PPoly(c, breaks, extrapolate=False).derivative().roots(discontinuity=False, extrapolate=False)
-    parts = [np.array([0.0, until]), breaks] + [np.asarray(r, dtype=float) for r in roots]
+    The roots are the eigenvalues of the companion matrices of all pieces' velocity
+    polynomials at once (the method of ``numpy.roots`` and of ``scipy.interpolate.PPoly.roots``,
+    batched; numpy only, so that ``dfl validate`` does not import scipy). A pair of complex
+    roots whose imaginary part is within 1e-6 of the piece length of the real axis is kept
+    too (a double root splits into such a pair): extra times cost one evaluation each and
+    cannot hide an extreme.
+    """
+    m, ncoef, n = coefs.shape
+    lengths = np.repeat(np.diff(breaks), n)                           # (m n,)
+    starts = np.repeat(breaks[:-1], n)
+    # qd_d on each piece, ascending powers of the local time: d_p = (p + 1) c_(p+1)
+    d = (coefs[:, 1:, :] * np.arange(1, ncoef)[None, :, None]).transpose(0, 2, 1).reshape(m * n, ncoef - 1)
+    nonzero = d != 0.0
+    degree = np.where(nonzero.any(axis=1), ncoef - 2 - np.argmax(nonzero[:, ::-1], axis=1), 0)
+    parts = [np.array([0.0, until]), breaks]
+    for k in range(1, ncoef - 1):
+        sel = np.flatnonzero(degree == k)
+        if sel.size == 0:
+            continue
+        monic = d[sel, :k] / d[sel, k][:, None]
+        companion = np.zeros((sel.size, k, k))
+        companion[:, np.arange(1, k), np.arange(k - 1)] = 1.0
+        companion[:, :, -1] = -monic
+        roots = np.linalg.eigvals(companion)                          # (s, k)
+        h = lengths[sel][:, None]
+        keep = (np.abs(roots.imag) <= 1e-6 * h) & (roots.real >= -1e-12 * h) & (roots.real <= h * (1 + 1e-12))
+        x = np.clip(roots.real, 0.0, h)
+        parts.append((starts[sel][:, None] + x)[keep])
     t = np.concatenate(parts)
     t = t[np.isfinite(t)]
     return np.unique(t[(t >= 0.0) & (t <= until)])
