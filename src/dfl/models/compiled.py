@@ -43,7 +43,7 @@ computeGeneralizedGravity``, ``mass_matrix = crba`` symmetrised,
 
 Kernels (all ``@numba.njit(cache=True)``, no fastmath)
 ------------------------------------------------------
-``args = params.kernel_args()`` is the named tuple :class:`ChainArgs`
+``args = params.kernel_args()`` is the plain tuple, in the field order of :class:`ChainArgs`,
 
     (parent, placement_rotation, placement_translation, axis, mass, com,
      inertia_com, gravity, work)
@@ -153,11 +153,18 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
+# The kernel_args() tuple, nine arrays; its fixed length lets mypy check ``kernel(*args, q, ..., out)``.
+_KernelArgs = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                    np.ndarray]
+
+
 class ChainArgs(NamedTuple):
     """The arrays of the ``*_kernel`` functions (:meth:`ChainParameters.kernel_args`), in z-aligned joint frames.
 
-    A tuple (``kernel(*args, q, ..., out)`` unpacks it; numba compiles the named fields at no
-    run-time cost). Shapes for ``n`` joints; see :class:`ChainParameters` for the first eight.
+    numba compiles the named fields at no run-time cost; the simulator's bundles carry the
+    chain as one. :meth:`ChainParameters.kernel_args` returns the same arrays as a *plain* tuple,
+    because numba cannot star-unpack a named tuple (``kernel(*args, q, ..., out)`` inside
+    ``@njit`` code). Shapes for ``n`` joints; see :class:`ChainParameters` for the first eight.
     """
 
     parent: np.ndarray                 #: (n,) int64
@@ -278,16 +285,18 @@ class ChainParameters:
         """A fresh kernel workspace, shape ``(n, WORK_COLUMNS + n)``."""
         return make_workspace(self.n)
 
-    def kernel_args(self) -> ChainArgs:
+    def kernel_args(self) -> _KernelArgs:
         """``(parent, placement_rotation, placement_translation, axis, mass, com,
         inertia_com, gravity, work)`` for the ``*_kernel`` functions.
 
         The arrays describe the same chain in z-aligned joint frames
         (:meth:`z_aligned`). Each call allocates a new workspace ``work``: build the
-        tuple once, outside hot loops, and use one tuple per thread.
+        tuple once, outside hot loops, and use one tuple per thread. A plain tuple in the
+        field order of :class:`ChainArgs` (``ChainArgs(*args)`` names it), so that numba code
+        can call ``kernel(*args, ...)``.
         """
         z = self.z_aligned()
-        return ChainArgs(
+        return (
             z.parent,
             z.placement_rotation,
             z.placement_translation,
