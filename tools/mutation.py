@@ -9,9 +9,19 @@ written into a scratch copy of the repository and the tests of that module are
 run on it (``pytest -x``); a failing (or timed-out) run *kills* the mutant, a
 passing run lets it *survive*. The score is killed / run.
 
+Two things make a mutant cheap without changing its verdict. (1) One coverage run of the
+unmutated tests records which test executed each line (and in which phase); a mutant then
+runs only the tests that execute its statement (all tests of a file where the statement runs
+in a fixture's set-up, which that file's tests may share; every test where it runs at import),
+and a statement no test executes survives without a run (``--no-select``: every test, every
+time). (2) Each pytest runs in a fork of this process, which has imported numpy, scipy, numba,
+pytest and hypothesis once (never ``dfl``: each child imports the mutated tree afresh;
+``--no-fork``: a new interpreter per run). Times printed are CPU seconds of the test runs.
+
     python tools/mutation.py src/dfl/design/stability.py          # one module
     python tools/mutation.py src/dfl/design/stability.py --list   # the mutants, no run
     python tools/mutation.py --all --sample 40                     # every target, score table
+    python tools/mutation.py --all --only design/ models/ --sample 60 --show-survivors
 
 Options: ``--tests`` overrides the test files (default: ``TESTS`` below, else
 ``tests/**/test_<stem>.py``), ``--sample N`` runs a deterministic sample of N
@@ -28,6 +38,7 @@ import argparse
 import ast
 import os
 import random
+import resource
 import re
 import shutil
 import signal
@@ -47,16 +58,21 @@ TESTS = {
     "src/dfl/design/frequency.py": ["tests/design/test_frequency.py"],
     "src/dfl/design/sampling.py": ["tests/design/test_sampling.py"],
     "src/dfl/design/discretize.py": ["tests/design/test_discretize.py"],
-    "src/dfl/design/drive_loop.py": ["tests/design/test_drive_loop.py"],
+    # the inductance and PID loop matrices are checked against the simulated loops there
+    "src/dfl/design/drive_loop.py": ["tests/design/test_drive_loop.py", "tests/simulate/test_inductance.py",
+                                     "tests/control/test_pid.py"],
     # test_jury_verdict_equals_root_test is left out: hypothesis (seed 0 among others) finds a
     # polynomial with a six-fold root at 0.75 that jury() calls singular (its first-order
     # rounding bound is 1e7 times the actual error there), so the unmutated run fails
     "src/dfl/design/stability.py": ["tests/design/test_stability.py",
                                     "--deselect", "tests/design/test_stability.py::test_jury_verdict_equals_root_test"],
     "src/dfl/design/pipeline.py": ["tests/design/test_pipeline.py"],
-    "src/dfl/models/motors.py": ["tests/models/test_motors.py", "tests/models/test_plant.py"],
-    "src/dfl/models/plant.py": ["tests/models/test_plant.py"],
+    "src/dfl/models/motors.py": ["tests/models/test_motors.py", "tests/models/test_plant.py",
+                                 "tests/models/test_plant_singular.py"],
+    "src/dfl/models/plant.py": ["tests/models/test_plant.py", "tests/models/test_plant_singular.py"],
     "src/dfl/models/arm.py": ["tests/models/test_arm.py", "tests/models/test_planar2.py", "tests/models/test_urdf.py"],
+    "src/dfl/models/urdf.py": ["tests/models/test_urdf.py", "tests/models/test_urdf_real_arms.py"],
+    "src/dfl/models/builtin.py": ["tests/models/test_urdf_real_arms.py", "tests/models/test_arm.py"],
     "src/dfl/study.py": ["tests/test_study.py", "tests/test_study_validation.py"],
 }
 
@@ -72,6 +88,8 @@ TARGETS = [
     ("models/motors", "src/dfl/models/motors.py", None),
     ("models/plant", "src/dfl/models/plant.py", None),
     ("models/arm", "src/dfl/models/arm.py", None),
+    ("models/urdf", "src/dfl/models/urdf.py", None),
+    ("models/builtin", "src/dfl/models/builtin.py", None),
     ("study validation", "src/dfl/study.py",
      r"^(_per_joint|_scalar|_check_method|_all_numbers|_finite|Study\._check_\w+|Study\._count_joints)$"),
 ]
@@ -274,24 +292,204 @@ def _scratch() -> Path:
     return tmp
 
 
-def _run(tmp: Path, tests: list[str], timeout: float) -> tuple[str, float]:
-    env = dict(os.environ, PYTHONPATH=str(tmp / "src"), PYTHONDONTWRITEBYTECODE="1")
+def _preload() -> None:
+    """Import the third-party libraries the tests use in this process, before any fork: each
+    mutant's pytest then starts from a copy of it (``os.fork``) instead of a new interpreter.
+    Nothing of ``dfl`` is imported here, so each child imports the mutated tree afresh."""
+    for name in ("numpy", "scipy.linalg", "scipy.signal", "scipy.integrate", "scipy.optimize", "numba",
+                 "matplotlib", "hypothesis", "pytest", "_pytest.python", "coverage"):
+        try:
+            __import__(name)
+        except ImportError:  # pragma: no cover - an optional library the tests skip without
+            pass
+
+
+class _TestContexts:
+    """pytest plugin: records which test (node id) and phase executed each line, as coverage contexts
+    ``<nodeid>|setup``, ``<nodeid>|call``, ``<nodeid>|teardown``; lines run outside any test
+    (imports at collection: module constants, default arguments, class bodies) keep the empty context."""
+
+    def __init__(self, cov):
+        self.cov = cov
+
+    def _switch(self, item, phase):
+        self.cov.switch_context(f"{item.nodeid}|{phase}")
+
+    def pytest_runtest_setup(self, item):
+        self._switch(item, "setup")
+
+    def pytest_runtest_call(self, item):
+        self._switch(item, "call")
+
+    def pytest_runtest_teardown(self, item):
+        self._switch(item, "teardown")
+
+    def pytest_runtest_logfinish(self, nodeid, location):
+        self.cov.switch_context("")
+
+
+def _pytest_args(tests: list[str]) -> list[str]:
     # a fixed hypothesis seed: the same examples for every mutant and for the unmutated run
-    cmd = [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", "--no-header", "-o", "addopts=",
-           "--hypothesis-seed=0",
-           *tests]
-    t0 = time.monotonic()
+    return ["-q", "-x", "-p", "no:cacheprovider", "--no-header", "-o", "addopts=", "--hypothesis-seed=0", *tests]
+
+
+def _child(tmp: Path, tests: list[str], coverage_of: Path | None, data_file: Path | None) -> int:
+    """In the forked child: run pytest on the scratch copy ``tmp`` (its ``src`` first on the path)."""
+    os.setpgid(0, 0)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    os.dup2(devnull, 2)
+    os.chdir(tmp)
+    here = {str(ROOT / "src"), str(ROOT / "tools"), str(ROOT)}
+    sys.path[:] = [str(tmp / "src")] + [p for p in sys.path if p not in here and p != ""]
+    os.environ["PYTHONPATH"] = str(tmp / "src")
+    os.environ["PYTHONDONTWRITEBYTECODE"] = "1"
+    sys.dont_write_bytecode = True
+    import pytest
+    if coverage_of is None:
+        return int(pytest.main(_pytest_args(tests)))
+    import coverage
+    cov = coverage.Coverage(data_file=str(data_file), include=[str(coverage_of)], branch=False)
+    cov.start()
+    try:
+        rc = int(pytest.main(_pytest_args(tests), plugins=[_TestContexts(cov)]))
+    finally:
+        cov.stop()
+        cov.save()
+    return rc
+
+
+def _run_forked(tmp: Path, tests: list[str], timeout: float, coverage_of=None, data_file=None) -> tuple[str, float]:
+    t0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    pid = os.fork()
+    if pid == 0:  # child
+        code = 3
+        try:
+            code = _child(tmp, tests, coverage_of, data_file)
+        finally:
+            os._exit(code)
+    deadline = time.monotonic() + timeout
+    status = None
+    while status is None:
+        done, st = os.waitpid(pid, os.WNOHANG)
+        if done:
+            status = st
+        elif time.monotonic() > deadline:
+            try:
+                os.killpg(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            os.waitpid(pid, 0)
+            return "timeout", _cpu_since(t0)
+        else:
+            time.sleep(0.02)
+    rc = os.waitstatus_to_exitcode(status)
+    return ("survived" if rc == 0 else "killed"), _cpu_since(t0)
+
+
+def _cpu_since(t0) -> float:
+    t1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return (t1.ru_utime - t0.ru_utime) + (t1.ru_stime - t0.ru_stime)
+
+
+def _run_subprocess(tmp: Path, tests: list[str], timeout: float) -> tuple[str, float]:
+    env = dict(os.environ, PYTHONPATH=str(tmp / "src"), PYTHONDONTWRITEBYTECODE="1")
+    cmd = [sys.executable, "-m", "pytest", *_pytest_args(tests)]
+    t0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     try:
         r = subprocess.run(cmd, cwd=tmp, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                            timeout=timeout)
     except subprocess.TimeoutExpired:
-        return "timeout", time.monotonic() - t0
-    return ("survived" if r.returncode == 0 else "killed"), time.monotonic() - t0
+        return "timeout", _cpu_since(t0)
+    return ("survived" if r.returncode == 0 else "killed"), _cpu_since(t0)
+
+
+def _statement_lines(tree: ast.AST) -> list[tuple[int, int]]:
+    """(first, last) line of each statement's own code: a simple statement's lines, or a compound
+    statement's header (``if``/``while`` test, ``for`` target, ``def`` line with its defaults)."""
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.stmt):
+            last = node.end_lineno or node.lineno
+            body = getattr(node, "body", None)
+            if isinstance(body, list) and body:
+                first_body = body[0]
+                last = max(node.lineno, min(last, getattr(first_body, "lineno", last) - 1))
+            out.append((node.lineno, last))
+    return out
+
+
+class _Selection:
+    """Which tests a mutant needs, from one coverage run of the unmutated tests.
+
+    A test that never executes a mutated line runs exactly as on the unmutated code, so it cannot
+    kill the mutant. The tests kept are those whose call executed a line of the mutated statement;
+    where a line ran in a fixture's set-up or tear-down (its result may be shared with the other tests
+    of that file), every test of those files; where it ran outside any test (at import: module
+    constants, defaults, class bodies), every test. A statement no test executes needs no run: it
+    survives.
+    """
+
+    def __init__(self, contexts_by_line: dict[int, set[str]], statements: list[tuple[int, int]],
+                 tests: list[str]):
+        self.by_line = contexts_by_line
+        self.statements = statements
+        self.tests = tests
+        # options among the test arguments (``--deselect NODEID``) go with every selection
+        self.options = [t for i, t in enumerate(tests)
+                        if t.startswith("-") or (i > 0 and tests[i - 1] in ("--deselect", "-k", "-m"))]
+
+    def lines(self, m: Mutant) -> set[int]:
+        lines = set(range(m.line, m.end_line + 1))
+        for a, b in self.statements:  # the statements the edit lies in (their header lines)
+            if a <= m.line <= b or a <= m.end_line <= b or (m.line <= a and b <= m.end_line):
+                lines.update(range(a, b + 1))
+        return lines
+
+    def tests_for(self, m: Mutant) -> list[str] | None:
+        """Test arguments for pytest, or None: no test executes the mutant."""
+        contexts: set[str] = set()
+        for ln in self.lines(m):
+            contexts |= self.by_line.get(ln, set())
+        if not contexts:
+            return None
+        if "" in contexts:
+            return self.tests
+        calls, files = [], set()
+        for c in sorted(contexts):
+            nodeid, _, phase = c.rpartition("|")
+            if phase == "call":
+                calls.append(nodeid)
+            else:
+                files.add(nodeid.split("::")[0])
+        keep = [t for t in calls if t.split("::")[0] not in files]
+        return sorted(files) + keep + self.options
+
+
+def _coverage_map(tmp: Path, module: str, tests: list[str], timeout: float) -> tuple[str, float, dict]:
+    data_file = tmp / ".mutation-coverage"
+    status, dt = _run_forked(tmp, tests, timeout, coverage_of=tmp / module, data_file=data_file)
+    if status != "survived":
+        return status, dt, {}
+    import coverage
+    data = coverage.CoverageData(basename=str(data_file))
+    data.read()
+    by_line: dict[int, set[str]] = {}
+    for fname in data.measured_files():
+        if Path(fname).resolve() == (tmp / module).resolve():
+            for ln, ctxs in data.contexts_by_lineno(fname).items():
+                by_line[ln] = set(ctxs)
+    return status, dt, by_line
 
 
 def run_module(module: str, tests: list[str], *, functions=None, sample=None, seed=0, show=False,
-               label=None, quiet=False) -> tuple[int, int, int, list[Mutant]]:
-    """Returns (killed, run, total mutants, survivors)."""
+               label=None, quiet=False, select=True, fork=True) -> tuple[int, int, int, list[Mutant]]:
+    """Returns (killed, run, total mutants, survivors).
+
+    ``select``: run only the tests that execute the mutated statement (:class:`_Selection`);
+    ``fork``: run each pytest in a fork of this process (third-party imports done once).
+    Neither changes a mutant's verdict, only the time it takes.
+    """
     path = ROOT / module
     mutants = collect(path, functions)
     total = len(mutants)
@@ -299,38 +497,75 @@ def run_module(module: str, tests: list[str], *, functions=None, sample=None, se
     if sample is not None and sample < total:
         rng = random.Random(f"{seed}:{module}")
         chosen = sorted(rng.sample(mutants, sample), key=lambda m: m.index)
+    if fork:
+        _preload()
     tmp = _scratch()
     try:
         target = tmp / module
         original = target.read_text()
-        status, base = _run(tmp, tests, timeout=3600)
+        if fork:
+            status, base = _run_forked(tmp, tests, timeout=3600)
+        else:
+            status, base = _run_subprocess(tmp, tests, timeout=3600)
         if status != "survived":
             print(f"{label or module}: the unmutated tests fail ({' '.join(tests)}); skipped", file=sys.stderr)
             return 0, 0, total, []
         timeout = max(60.0, 4.0 * base)  # the first run also warms numba's and Python's caches
+        selection = None
+        if select:
+            status, _, by_line = _coverage_map(tmp, module, tests, timeout=3600)
+            if status != "survived":
+                print(f"{label or module}: the coverage run failed; running every test per mutant", file=sys.stderr)
+            else:
+                selection = _Selection(by_line, _statement_lines(ast.parse(original)), tests)
         killed, survivors = 0, []
+        cpu = 0.0
         for i, m in enumerate(chosen, 1):
-            target.write_text(apply(original, m))
-            status, dt = _run(tmp, tests, timeout)
-            target.write_text(original)
+            run_tests = tests if selection is None else selection.tests_for(m)
+            if run_tests is None:
+                status, dt, note = "survived", 0.0, "  (no test executes it)"
+            else:
+                target.write_text(apply(original, m))
+                if fork:
+                    status, dt = _run_forked(tmp, run_tests, timeout)
+                else:
+                    status, dt = _run_subprocess(tmp, run_tests, timeout)
+                target.write_text(original)
+                note = ""
+            cpu += dt
             if status == "survived":
                 survivors.append(m)
             else:
                 killed += 1
             if not quiet:
-                print(f"  [{i}/{len(chosen)}] {status:8s} {dt:5.1f}s  {m.describe()}", flush=True)
+                print(f"  [{i}/{len(chosen)}] {status:8s} {dt:5.1f}s cpu  {m.describe()}{note}", flush=True)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+    if not quiet:
+        print(f"  CPU time of the mutant runs: {cpu:.0f} s (unmutated run: {base:.1f} s)")
     if show or not quiet:
         for m in survivors:
             print(f"  survivor: {m.describe()}")
     return killed, len(chosen), total, survivors
 
 
+def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """Wilson score interval (95 % by default) of a proportion k/n."""
+    if n == 0:
+        return 0.0, 1.0
+    p = k / n
+    d = 1.0 + z * z / n
+    c = (p + z * z / (2 * n)) / d
+    h = z * ((p * (1 - p) / n + z * z / (4 * n * n)) ** 0.5) / d
+    return max(0.0, c - h), min(1.0, c + h)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("module", nargs="?", help="source file, e.g. src/dfl/design/stability.py")
     ap.add_argument("--all", action="store_true", help="every module in TARGETS, one after the other")
+    ap.add_argument("--only", nargs="+", metavar="LABEL",
+                    help="with --all: the targets whose label starts with one of these (e.g. design/ models/)")
     ap.add_argument("--tests", nargs="+", help="test files to run (default: TESTS / test_<stem>.py)")
     ap.add_argument("--functions", help="regex on the qualified function name (Class.method)")
     ap.add_argument("--sample", type=int, help="run a deterministic sample of N mutants")
@@ -338,10 +573,14 @@ def main(argv=None) -> int:
     ap.add_argument("--list", action="store_true", help="list the mutants and exit")
     ap.add_argument("--show-survivors", action="store_true")
     ap.add_argument("--quiet", action="store_true", help="no per-mutant lines")
+    ap.add_argument("--no-select", action="store_true",
+                    help="run every test of the module on each mutant (default: only those executing it)")
+    ap.add_argument("--no-fork", action="store_true",
+                    help="a new interpreter per pytest run (default: a fork of this one)")
     a = ap.parse_args(argv)
     signal.signal(signal.SIGPIPE, signal.SIG_DFL)
     if a.all:
-        targets = TARGETS
+        targets = [t for t in TARGETS if not a.only or any(t[0].startswith(o) for o in a.only)]
     elif a.module:
         mod = str(Path(a.module).resolve().relative_to(ROOT)) if Path(a.module).is_absolute() else a.module
         targets = [(mod, mod, a.functions)]
@@ -360,13 +599,17 @@ def main(argv=None) -> int:
         tests = a.tests or default_tests(mod)
         print(f"{label}: {' '.join(tests)}", flush=True)
         k, n, total, surv = run_module(mod, tests, functions=fn, sample=a.sample, seed=a.seed,
-                                       show=a.show_survivors, label=label, quiet=a.quiet or a.all)
+                                       show=a.show_survivors, label=label, quiet=a.quiet or a.all,
+                                       select=not a.no_select, fork=not a.no_fork)
         rows.append((label, k, n, total))
         broken |= n == 0 and total > 0
         print(f"{label}: {k}/{n} killed ({100.0 * k / max(n, 1):.0f} %) of {total} mutants", flush=True)
-    print("\nmodule                 killed    run  score  mutants")
+    print(f"\nsample {a.sample if a.sample is not None else 'all'}, seed {a.seed}")
+    print("module                 killed    run  score   95 % (Wilson)  mutants")
     for label, k, n, total in rows:
-        print(f"{label:22s} {k:6d} {n:6d} {100.0 * k / max(n, 1):5.0f} % {total:7d}")
+        lo, hi = wilson(k, n)
+        print(f"{label:22s} {k:6d} {n:6d} {100.0 * k / max(n, 1):5.0f} %  {100 * lo:5.1f}-{100 * hi:5.1f} %"
+              f" {total:7d}")
     return 1 if broken else 0
 
 
