@@ -184,3 +184,24 @@ def test_controller_is_frozen_and_difference_equation_signs():
     assert c.difference_equation() == "u[k] = -0.5 u[k-1] + 0.25 e[k] - 0.75 e[k-1]"
     assert DiscreteController(num=[[0.0, 0.0]], den=[[1.0, 0.0]], Ts=0.01,
                               method="tustin").difference_equation() == "u[k] = 0"
+
+
+def test_controller_rejects_mismatched_joints_and_an_almost_monic_den():
+    same_n = r"num and den must be \(n, m\) arrays with the same n, got \(2, 2\) and \(1, 2\)"
+    with pytest.raises(ValueError, match=same_n):
+        DiscreteController(num=[[1.0, 2.0], [3.0, 4.0]], den=[[1.0, 0.0]], Ts=0.01, method="tustin")
+    with pytest.raises(ValueError, match=r"num and den must be \(n, m\) arrays"):
+        DiscreteController(num=np.ones((1, 1, 2)), den=[[1.0, 0.0]], Ts=0.01, method="tustin")
+    # den[:, 0] may be off 1 by rounding (1e-14, ~45 ulp) but not by more: 1.5e-14 is refused
+    ok = DiscreteController(num=[[1.0, 0.0]], den=[[1.0 + 9e-15, 0.0]], Ts=0.01, method="tustin")
+    assert ok.den[0, 0] == 1.0 + 9e-15
+    with pytest.raises(ValueError, match="den must be monic"):
+        DiscreteController(num=[[1.0, 0.0]], den=[[1.0 + 1.5e-14, 0.0]], Ts=0.01, method="tustin")
+
+
+def test_controller_tf_default_is_the_first_joint():
+    c = DiscreteController(num=[[2.0, 1.0], [5.0, 3.0]], den=[[1.0, 0.5], [1.0, -0.5]], Ts=0.01, method="tustin")
+    tf = c.tf()
+    assert tf.dt == 0.01
+    np.testing.assert_array_equal(np.ravel(tf.num[0][0]), [2.0, 1.0])
+    np.testing.assert_array_equal(np.ravel(tf.den[0][0]), [1.0, 0.5])

@@ -104,3 +104,16 @@ def test_results_are_read_only():
     assert not bandwidth(g).flags.writeable
     r = closed_loop_frequency_response(g, [1.0, 10.0])
     assert not r.omega.flags.writeable and not r.magnitude.flags.writeable and not r.phase.flags.writeable
+
+
+def test_frequency_response_is_frozen_and_compares_by_identity():
+    import dataclasses
+
+    g = lqr_gains(n_joints=1)
+    r1 = closed_loop_frequency_response(g, [1.0, 10.0])
+    r2 = closed_loop_frequency_response(g, [1.0, 10.0])
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        r1.omega = np.ones(2)
+    # eq=False: equal arrays do not make equal results (no ambiguous array comparison), and each is
+    # hashable by identity
+    assert r1 == r1 and r1 != r2 and len({r1, r2}) == 2

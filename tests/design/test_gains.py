@@ -163,3 +163,49 @@ def test_controller_tf_is_kd_s_plus_kp_of_that_joint():
     tf = g.controller_tf(1)
     np.testing.assert_array_equal(np.ravel(tf.num[0][0]), [3.0, 4.0])
     np.testing.assert_array_equal(np.ravel(tf.den[0][0]), [1.0])
+
+
+# ------------------------------------------------ the upper bounds, exactly at and just past them
+def test_largest_gains_are_accepted_and_the_next_float_is_not():
+    from dfl.design.gains import MAX_KD, MAX_KP, MAX_WN
+
+    assert (MAX_KP, MAX_KD, MAX_WN) == (1e12, 1e7, 1e6) and MAX_WN**2 == MAX_KP
+    g = gains_direct(MAX_KP, MAX_KD, n_joints=2)  # at the bound: accepted
+    np.testing.assert_array_equal(g.Kp, [1e12, 1e12])
+    with pytest.raises(ValueError, match=r"Kp must be at most 1e\+12 1/s\^2"):
+        gains_direct(np.nextafter(MAX_KP, np.inf), 1.0)
+    with pytest.raises(ValueError, match=r"Kd must be at most 1e\+07 1/s"):
+        gains_direct(1.0, np.nextafter(MAX_KD, np.inf))
+    # the message shows the first joint beyond the bound, not one at it or a later one
+    with pytest.raises(ValueError, match=r"got 3e\+12$"):
+        gains_direct([1e12, 3e12, 4e12], 1.0, n_joints=3)
+    with pytest.raises(ValueError, match=r"got 2e\+12$"):
+        gains_direct([2e12, 5e12], 1.0, n_joints=2)
+
+
+def test_natural_frequency_at_its_bounds():
+    # wn = 1e6 rad/s and zeta = 5: Kp = 1e12, Kd = 2 * 5 * 1e6 = 1e7, both exactly at the bounds
+    g = gains_from_natural_frequency(1e6, 5.0, n_joints=1)
+    assert g.Kp[0] == 1e12 and g.Kd[0] == 1e7
+    with pytest.raises(ValueError, match=r"Kd = 2 zeta wn = 1e\+07 1/s, above"):
+        gains_from_natural_frequency(1e6, np.nextafter(5.0, np.inf), n_joints=1)
+
+
+def test_lqr_gains_exactly_at_the_bounds():
+    # q1/rho = 1e24: Kp = sqrt(1e24) = 1e12 exactly (in floating point too)
+    assert np.sqrt(1e24) == 1e12
+    g = lqr_gains(q1=1e24, rho=1.0, n_joints=1)
+    assert g.Kp[0] == pytest.approx(1e12, rel=1e-6)
+    with pytest.raises(ValueError, match="the gains must be at most"):
+        lqr_gains(q1=np.nextafter(1e24, np.inf) * 1.0000001, rho=1.0, n_joints=1)
+    # q1 = rho = 1, q2 = 1e14 - 2: Kd = sqrt(2 * 1 + 1e14 - 2) = 1e7 exactly
+    assert np.sqrt(2.0 + (1e14 - 2.0)) == 1e7
+    g = lqr_gains(q1=1.0, rho=1.0, q2=1e14 - 2.0, n_joints=1)
+    assert g.Kd[0] == pytest.approx(1e7, rel=1e-6) and g.Kp[0] == pytest.approx(1.0, rel=1e-6)
+    with pytest.raises(ValueError, match="the gains must be at most"):
+        lqr_gains(q1=1.0, rho=1.0, q2=1e14, n_joints=1)
+
+
+def test_controller_tf_default_is_the_first_joint():
+    g = gains_direct([1.0, 4.0], [2.0, 3.0], n_joints=2)
+    np.testing.assert_array_equal(np.ravel(g.controller_tf().num[0][0]), [2.0, 1.0])

@@ -156,3 +156,23 @@ def test_factor_range_ends(fr):
         sc = choose_sampling([50.0], fr)
         assert sc.Ts_s == pytest.approx(2 * np.pi / (fr[0] * 50.0), rel=1e-15)
         np.testing.assert_allclose(sc.omega_s_range, [[fr[0] * 50.0, fr[1] * 50.0]], rtol=1e-15)
+
+
+def test_no_common_range_names_only_the_joints_sampled_too_fast():
+    # f = (10, 20), Ts ranges [2 pi/(20 wb), 2 pi/(10 wb)]: wb = 1 -> [0.314, 0.628] s, wb = 2 ->
+    # [0.157, 0.314] s, wb = 3 -> [0.105, 0.209] s. The chosen Ts = 2 pi/30 = 0.209 s (the fastest joint's
+    # longest) is shorter than joint 1's shortest only; joint 2 has it inside its range
+    sc = choose_sampling([1.0, 2.0, 3.0])
+    assert sc.Ts_s == pytest.approx(2 * np.pi / 30, rel=1e-15)
+    assert len(sc.warnings) == 1 and sc.warnings[0].endswith("; joint 1 sampled faster than 20 x bandwidth")
+    in_range = (sc.Ts_range_s[:, 0] <= sc.Ts_s) & (sc.Ts_s <= sc.Ts_range_s[:, 1])
+    np.testing.assert_array_equal(in_range, [False, True, True])
+
+
+def test_sampling_choice_is_frozen_and_compares_by_identity():
+    import dataclasses
+
+    a, b = choose_sampling([60.0, 80.0]), choose_sampling([60.0, 80.0])
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        a.Ts_s = 1.0
+    assert a == a and a != b and len({a, b}) == 2
