@@ -256,3 +256,94 @@ def test_drive_loop_matrix_input_checks():
     # a static controller (no compensator state): the loop has just (q, qd)
     static = dfl.design.DiscreteController(num=[[1000.0]], den=[[1.0]], Ts=0.01, method="backward")
     assert drive_loop_matrix(static, [[1.0]], [0.0]).shape == (2, 2)
+
+
+# ------------------------------------------ with armature inductance: model, checks, PID with delay
+def test_voltage_model_with_some_inductances_is_the_jacobian_of_the_plant():
+    """_plant_voltage_model with L > 0 on joints 1, 3, 5 only: A and Bv equal central differences of
+    Plant.electric_state_derivative (which keeps the algebraic current of the L = 0 joints) at the
+    equilibrium that holds the pose."""
+    from dfl.design.drive_loop import _plant_voltage_model
+
+    m = PLANT.motors
+    plant = PLANT.with_motors(m.replace(L=m.R * np.array([1e-3, 0, 2e-3, 0, 5e-4, 0])))
+    n, idx = 6, np.array([0, 2, 4])
+    A, Bv, nL = _plant_voltage_model(plant, POSE)
+    assert nL == 3 and A.shape == (15, 15) and Bv.shape == (15, 6)
+    V0 = plant.voltage_from_u(plant.arm.gravity(POSE))      # holds the pose: qdd = 0, di = 0
+    x0 = np.concatenate([POSE, np.zeros(n), m.current(V0, np.zeros(n))])
+    cols = np.concatenate([np.arange(2 * n), 2 * n + idx])   # (q, qd, i_L): the L = 0 slots are ignored
+    rows = cols                                             # d/dt of (q, qd, i_L)
+
+    def f(x, V):
+        return plant.electric_state_derivative(x, V)[rows]
+
+    assert np.abs(f(x0, V0)).max() < 1e-9                  # an equilibrium indeed
+    steps = np.concatenate([np.full(n, 1e-6), np.full(n, 1e-5), np.full(3, 1e-4)])
+    J = np.column_stack([(f(x0 + h * np.eye(3 * n)[c], V0) - f(x0 - h * np.eye(3 * n)[c], V0)) / (2 * h)
+                         for c, h in zip(cols, steps)])
+    JV = np.column_stack([(f(x0, V0 + 1e-4 * e) - f(x0, V0 - 1e-4 * e)) / 2e-4 for e in np.eye(n)])
+    # central differences of a smooth map (truncation O(h^2), rounding ~1e-16 |f| / h): measured 3e-12 of a
+    # row's largest entry for A, 1e-12 for Bv
+    scale = np.maximum(np.abs(A).max(axis=1, keepdims=True), 1.0)
+    assert (np.abs(J - A) <= 1e-9 * scale).all()
+    scale_v = np.maximum(np.abs(Bv).max(axis=1, keepdims=True), 1e-3)
+    assert (np.abs(JV - Bv) <= 1e-9 * scale_v).all()
+    # the L = 0 joints feel their back-EMF as damping, the L > 0 ones through their current
+    assert A[n + 1, n + 1] < -plant.motors.bm[1] / plant.motors.r[1] ** 2 / plant.D(POSE)[1, 1] * 1.5
+    assert np.count_nonzero(Bv[2 * n:]) == 3
+
+
+def test_drive_loop_matrix_inductance_input_checks():
+    from dfl.design.drive_loop import drive_loop_matrix_inductance
+
+    c = discretize_pd(lqr_gains(n_joints=6), 0.01)
+    with pytest.raises(ValueError, match="the controller has 1 joints but the plant has 6"):
+        drive_loop_matrix_inductance(discretize_pd(GAINS1, 0.01), PLANT, POSE)
+    for d in (-1, 0.5, True):
+        with pytest.raises(ValueError, match="delay_samples must be an integer >= 0"):
+            drive_loop_matrix_inductance(c, PLANT, POSE, delay_samples=d)
+    with pytest.raises(ValueError, match="velocity must be one of"):
+        drive_loop_matrix_inductance(c, PLANT, POSE, velocity="estimated")
+    # delay 0 is allowed and gives (q, qd) + 6 compensator states; no current state without L
+    Acl, nL = drive_loop_matrix_inductance(c, PLANT, POSE, delay_samples=0)
+    assert nL == 0 and Acl.shape == (18, 18)
+
+
+# one joint about a vertical axis (no gravity torque), L = 2 mH
+ONE_L = dfl.Plant(
+    dfl.Arm.from_dh([dfl.DHJoint(0.5, 0, 0)], [dfl.LinkInertia(2.0, (-0.25, 0, 0), (0.01, 0.04, 0.04))]),
+    dfl.Motors(Jm=[2e-4], bm=[1e-3], kb=[0.2], km=[0.2], R=[2.0], r=[0.01], V_max=[40.0], L=[2e-3]))
+
+
+@pytest.mark.parametrize("delay", [0, 1, 2])
+def test_pid_loop_matrix_poles_are_the_roots_of_the_characteristic_polynomial(delay):
+    """Poles of pid_loop_matrix = roots of den_P(z) den_C(z) z^d + num_P(z) num_C(z), with P(z) the ZOH
+    discretization (scipy) of the hand-written V -> q model of one joint with inductance and
+    C(z) = Kp + Ki Ts z/(z-1) + Kd (z-1)/(Ts z) on e = -q."""
+    from scipy.optimize import linear_sum_assignment
+    from scipy.signal import cont2discrete, ss2tf
+
+    from dfl.control.pid import PIDGains
+    from dfl.design.drive_loop import pid_loop_matrix
+
+    Ts, m = 0.01, ONE_L.motors
+    D = ONE_L.D([0.0])[0, 0]
+    r, km, kb, bm, R, L = (float(np.asarray(v)[0]) for v in (m.r, m.km, m.kb, m.bm, m.R, m.L))
+    A = np.array([[0, 1, 0], [0, -bm / r**2 / D, km / r / D], [0, -kb / (r * L), -R / L]])
+    Ad, Bd, Cd, Dd, _ = cont2discrete((A, np.array([[0], [0], [1 / L]]), np.array([[1.0, 0, 0]]), [[0.0]]), Ts)
+    numP, denP = ss2tf(Ad, Bd, Cd, Dd)
+    numP = np.trim_zeros(numP[0], "f")
+    Kp, Ki, Kd = 300.0, 2000.0, 4.0
+    numC = np.polyadd(np.polyadd(Kp * np.array([1.0, -1.0, 0.0]), Ki * Ts * np.array([1.0, 0.0, 0.0])),
+                      Kd / Ts * np.array([1.0, -2.0, 1.0]))
+    denC = np.array([1.0, -1.0, 0.0])
+    char = np.polyadd(np.polymul(np.polymul(denP, denC), np.r_[1.0, np.zeros(delay)]), np.polymul(numP, numC))
+    roots = np.roots(char)
+    Acl = pid_loop_matrix(PIDGains(Kp=[Kp], Ki=[Ki], Kd=[Kd]), Ts, ONE_L, [0.0], delay_samples=delay)
+    assert Acl.shape == (5 + delay,) * 2 and roots.size == 5 + delay
+    poles = np.linalg.eigvals(Acl)
+    cost = np.abs(poles[:, None] - roots[None, :])
+    i, j = linear_sum_assignment(cost)
+    assert cost[i, j].max() < 1e-6          # measured ~1e-12; roots of a degree <= 7 polynomial
+    assert np.abs(poles).max() > 0.5        # a real loop, not all poles at 0
