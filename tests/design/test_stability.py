@@ -622,3 +622,84 @@ def test_a_delay_pole_cancelled_by_a_controller_zero_is_named():
     assert len(a.hidden_modes) == 1 and a.hidden_modes[0].location == 0
     assert a.hidden_modes[0].description.startswith("delay pole at z = 0 cancels controller zero at z = 0")
     assert analyze_loop(_ctrl([500.0, -400.0, 0.0], [1.0, 0.5, 0.1])).hidden_modes == ()
+
+
+# ------------------------------------------------ helpers and rare branches, by hand (mutation survivors)
+def test_clean_zeroes_coefficients_relative_to_the_largest():
+    from dfl.design.stability import _clean
+
+    # 1e-10 <= 1e-13 * 1e4 = 1e-9 is rounding residue; 1e-8 is not; leading zeros are stripped
+    np.testing.assert_array_equal(_clean([0.0, 1e4, 1e-10, 1.0]), [1e4, 0.0, 1.0])
+    np.testing.assert_array_equal(_clean([1e4, 1e-8, 1.0]), [1e4, 1e-8, 1.0])
+    np.testing.assert_array_equal(_clean([1e-4, 1e-18, 1e-16]), [1e-4, 0.0, 1e-16])  # 1e-18 <= 1e-17
+
+
+def test_relative_residual_by_hand():
+    from dfl.design.stability import _rel_residual
+
+    # p = z - 2 at z = 1: |p(1)| = 1 over |1| |1| + |-2| = 3
+    assert _rel_residual(np.array([1.0, -2.0]), 1.0) == pytest.approx(1 / 3, rel=1e-15)
+    # p = 2 z^2 - 1 at z = 0.5j: |2 (-0.25) - 1| = 1.5 over 2 * 0.25 + 1 = 1.5
+    assert _rel_residual(np.array([2.0, 0.0, -1.0]), 0.5j) == pytest.approx(1.0, rel=1e-15)
+
+
+@pytest.mark.parametrize("poly, text", [([1.0, 0.0, 0.25], "P(-1) > 0 (n even): P(-1) = 1.25"),
+                                        ([1.0, -0.5], "P(-1) < 0 (n odd): P(-1) = -1.5")])
+def test_jury_condition_on_P_of_minus_one_names_the_parity(poly, text):
+    j = jury(poly)
+    assert j.stable and j.conditions[2] == (text, True)
+
+
+def test_jury_level_that_vanishes_holds_with_equality():
+    # z^3 + 2 z^2 + 2 z + 1 = (z + 1)(z^2 + z + 1) is palindromic: the first table level
+    # b_k = a3 a(k+1) - a(2-k) a0 is identically 0, so |b2| > |b0| holds with equality (0 = 0),
+    # besides |a3| = a0 and P(-1) = 0
+    j = jury([1.0, 2.0, 2.0, 1.0])
+    assert not j.stable and j.singular
+    assert "singular table: |b2| > |b0| holds with equality (roots on or symmetric about the unit circle)" in j.notes
+    assert "P(-1) = 0: root at z = -1" in j.notes
+    assert [ok for _, ok in j.conditions] == [False, True, False, False]
+
+
+@pytest.mark.parametrize("degree, seed", [(12, 1), (16, 0), (20, 2)])
+def test_jury_float_conditions_equal_the_exact_margins_on_long_tables(degree, seed):
+    """Degree 12-20 with roots of modulus 0.5-3: the table entries square at every level and fall
+    below 2^-400, where jury rescales them by a power of two. Each condition it decides on floats has
+    the sign of its exact margin (integer arithmetic, _jury_exact_margins), and the verdict is the roots'."""
+    from dfl.design.stability import _jury_exact_margins
+
+    rng = np.random.default_rng(seed)
+    r = rng.uniform(0.5, 3.0, degree // 2) * np.exp(1j * rng.uniform(0, np.pi, degree // 2))
+    p = np.real(np.poly(np.concatenate([r, r.conj()])))
+    # the unscaled recursion leaves the float range (what the rescaling is for)
+    s, smallest = p / np.max(np.abs(p)), np.inf
+    with np.errstate(under="ignore"):
+        while s.size > 3:
+            m = s.size - 1
+            k = np.arange(m)
+            s = s[m] * s[k + 1] - s[m - 1 - k] * s[0]
+            smallest = min(smallest, float(np.max(np.abs(s))))
+    assert smallest < 2.0**-400
+    j = jury(p)
+    margins, _ = _jury_exact_margins(np.array(p))
+    assert [ok for _, ok in j.conditions] == [mg > 0 for mg in margins[:len(j.conditions)]]
+    assert not j.singular and not j.stable and np.abs(np.roots(p)).max() > 1
+
+
+def test_cancellation_needs_a_common_root_and_a_linear_factor_suffices():
+    from dfl.design.stability import _find_cancellations
+
+    # (z - 0.5) / ((z - 0.5)(z - 0.2)) = 1 / (z - 0.2): the mode at 0.5 is hidden
+    modes, num, den = _find_cancellations([1.0, -0.5], np.poly([0.5, 0.2]), {}, {})
+    assert [m.location for m in modes] == [0.5] and modes[0].kind == "inside"
+    np.testing.assert_allclose(num, [1.0], rtol=1e-15)
+    np.testing.assert_allclose(den, [1.0, -0.2], rtol=1e-15)
+    # numerator and denominator both linear
+    modes, num, den = _find_cancellations(np.poly([0.5, 0.3]), [1.0, -0.5], {}, {})
+    assert [m.location for m in modes] == [pytest.approx(0.5, rel=1e-15)]
+    np.testing.assert_allclose(num, [1.0, -0.3], rtol=1e-15)
+    np.testing.assert_allclose(den, [1.0], rtol=1e-15)
+    # a pole 1e-7 from the zero is not a common root (rounding puts a common simple root within
+    # ~1e-15): no cancellation, although the pole lies within CANCELLATION_DISTANCE of the zero
+    modes, num, den = _find_cancellations([1.0, -0.5], np.poly([0.5 + 1e-7, 0.2]), {}, {})
+    assert modes == [] and len(den) == 3
