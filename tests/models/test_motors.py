@@ -164,3 +164,32 @@ def test_motors_are_frozen_and_uniform_keeps_labels():
         m.R = np.ones(2)
     u = Motors.uniform(2, Jm=1e-4, bm=0, kb=0.1, km=0.1, R=1, r=0.01, V_max=10, labels={"R": "assumed"})
     assert u.labels == {"R": "assumed"} and u.n == 2
+
+
+# ------------------------------------------------ armature inductance and current (by hand)
+def test_inductance_default_flag_and_time_constant():
+    m = Motors(**GOOD)
+    np.testing.assert_array_equal(m.L, [0.0, 0.0])   # the paper's model by default
+    assert not m.has_inductance
+    np.testing.assert_array_equal(m.electrical_time_constant, [0.0, 0.0])
+    # 0.5 H on joint 2 only (below 1 H: any L > 0 counts); tau = L / R = 0.5 / 4 = 0.125 s
+    w = Motors(**GOOD, L=[0.0, 0.5])
+    assert w.has_inductance
+    np.testing.assert_allclose(w.electrical_time_constant, [0.0, 0.125], rtol=1e-15)
+    assert Motors(**GOOD, L=3e-3).electrical_time_constant == pytest.approx([1.5e-3, 0.75e-3], rel=1e-15)
+
+
+def test_current_without_inductance_by_hand():
+    m = Motors(**GOOD)
+    # i = (V - kb qd / r) / R: joint 1: (10 - 0.2 * 0.5 / 0.01) / 2 = 0; joint 2: (-6 - 0.07 * (-2) / 0.02) / 4 = 0.25
+    np.testing.assert_allclose(m.current([10.0, -6.0], [0.5, -2.0]), [0.0, 0.25], atol=1e-15)
+    np.testing.assert_allclose(m.current([4.0, 8.0], [0.0, 0.0]), [2.0, 2.0], rtol=1e-15)  # stall: V / R
+    # rows of a (k, n) history
+    np.testing.assert_allclose(m.current([[4.0, 8.0], [10.0, -6.0]], [[0.0, 0.0], [0.5, -2.0]]),
+                               [[2.0, 2.0], [0.0, 0.25]], atol=1e-15)
+
+
+def test_labels_are_not_part_of_the_value():
+    one = dict(Jm=[2e-4], bm=[1e-3], kb=[0.2], km=[0.2], R=[2.0], r=[0.01], V_max=[40.0])
+    assert Motors(**one, labels={"R": "assumed"}) == Motors(**one)
+    assert Motors(**one) != Motors(**{**one, "R": [3.0]})
