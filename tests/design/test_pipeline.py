@@ -209,3 +209,65 @@ def test_spec_normalises_and_describes_its_gains():
     # prewarp limits are checked only when prewarp is designed
     DesignSpec(methods=("tustin",), prewarp_rad_s=1e4)
     DesignSpec(Ts=None, compare_Ts=(), prewarp_rad_s=1e4, methods=("prewarp",))
+
+
+# ------------------------------------------------ rare branches of the spec, the design and the report
+def test_prewarp_below_one_rad_s_is_a_frequency_like_any_other():
+    r = run_design(DesignSpec(prewarp_rad_s=0.5, methods=("prewarp",), delays=(0,), compare_Ts=()))
+    assert r.controllers["prewarp"].params["prewarp_rad_s"] == 0.5
+    # c = w / tan(w Ts / 2) -> 2/Ts as w -> 0: within (w Ts)^2/12 = 2e-6 of Tustin's 200
+    assert r.controllers["prewarp"].params["bilinear_constant"] == pytest.approx(200.0, rel=3e-6)
+
+
+def test_prewarp_checked_against_the_chosen_Ts():
+    from dfl.design import bandwidth, choose_sampling, lqr_gains
+
+    ts = choose_sampling(bandwidth(lqr_gains(), -3.0)).Ts_s   # the Ts run_design will choose
+    w = np.pi / ts
+    while w * ts < np.pi:                                     # exactly at the limit: w * Ts == pi
+        w = np.nextafter(w, np.inf)
+    spec = DesignSpec(Ts=None, prewarp_rad_s=float(w), methods=("prewarp",), delays=(0,), compare_Ts=())
+    with pytest.raises(ValueError, match=r"prewarp_rad_s \* Ts < pi for every analysed Ts"):
+        run_design(spec)
+    with pytest.raises(ValueError, match=r"prewarp_rad_s \* Ts < pi for every analysed Ts: 400 rad/s"):
+        run_design(DesignSpec(Ts=None, prewarp_rad_s=400.0, methods=("prewarp",), delays=(0,), compare_Ts=()))
+
+
+def test_derivative_filter_tau_given_or_by_the_rule_in_the_report():
+    given = run_design(DesignSpec(derivative_filter_tau_s=0.002, methods=("filtered_tustin",), delays=(0,),
+                                  compare_Ts=()))
+    np.testing.assert_array_equal(given.controllers["filtered_tustin"].params["derivative_filter_tau_s"], 0.002)
+    text = format_design_report(given)
+    assert "  filtered_tustin: derivative filter tau = 2 ms\n" in text
+    rule = run_design(DesignSpec(methods=("filtered_tustin",), delays=(0,), compare_Ts=()))
+    # tau = (Kd/Kp)/10 = (44.72/1000)/10 = 4.472 ms
+    assert "  filtered_tustin: derivative filter tau = 4.472 ms (Kd/Kp/10)\n" in format_design_report(rule)
+
+
+def test_notes_name_the_joint_group_only_when_there_are_several():
+    r = run_design(DesignSpec(Kp=[1000.0, 400.0], Kd=[44.72, 28.28], n_joints=2, methods=("tustin",), delays=(0,),
+                              compare_Ts=()))
+    assert any(w.startswith("tustin, Ts = 0.01 s, d = 0, joint 2: marginally stable") for w in r.warnings)
+    one = run_design(DesignSpec(methods=("tustin",), delays=(0,), compare_Ts=()))
+    assert any(w.startswith("tustin, Ts = 0.01 s, d = 0: marginally stable") for w in one.warnings)
+
+
+def test_report_rows_bandwidth_definition_and_warnings(result):
+    text = format_design_report(result)
+    assert "bandwidth: -3 dB;" in text
+    half = format_design_report(run_design(DesignSpec(bandwidth_dbdrop=None, methods=("backward",), delays=(0,),
+                                                      compare_Ts=())))
+    assert "bandwidth: half-power, |T| = 1/sqrt(2);" in half
+    # the full-loop row of backward, Ts = 0.01 s, d = 0: no hidden mode ("-"), DM = PM / wc in ms
+    a = result.analysis("backward", 0)
+    assert a.hidden_modes == ()
+    dm_ms = np.radians(a.phase_margin_deg) / a.crossover_rad_s * 1e3
+    row = next(line for line in text.splitlines()
+               if line.split()[:3] == ["backward", "0.01", "0"] and "asymptotically" in line)
+    cells = row.split()
+    assert cells[:4] == ["backward", "0.01", "0", "-"]
+    assert float(cells[9]) == pytest.approx(dm_ms, abs=0.005) and 13.0 < dm_ms < 13.5
+    assert "\nWarnings\n  - Ts = 0.01 s is 3.5 % longer" in text
+    # a design without warnings has no such section
+    quiet = run_design(DesignSpec(Ts=None, methods=("backward",), delays=(0,), compare_Ts=()))
+    assert quiet.warnings == () and "Warnings" not in format_design_report(quiet)
