@@ -178,3 +178,43 @@ def test_energy_is_arm_energy_plus_rotor_kinetic_energy_by_hand():
                                             rel=1e-14)
     # equivalently 1/2 qd^T D(q) qd + potential
     assert P.energy(q, qd) == pytest.approx(0.5 * qd @ P.D(q) @ qd + P.arm.potential_energy(q), rel=1e-12)
+
+
+# ---------------------------------------------------- armature inductance (by hand)
+def test_electric_state_derivative_by_hand():
+    m0 = P.motors
+    L = m0.R * np.array([1e-3, 0.0, 2e-3, 0.0, 0.0, 5e-4])  # L > 0 on joints 1, 3, 6
+    plant = P.with_motors(m0.replace(L=L))
+    m = plant.motors
+    q, qd = np.linspace(-0.4, 0.5, 6), np.array([0.3, -0.2, 0.5, 0.1, -0.4, 0.2])
+    V = np.array([8.0, -5.0, 3.0, 2.0, -1.0, 4.0])
+    i = np.array([1.5, 99.0, -0.7, 99.0, 99.0, 0.4])    # the L = 0 slots are ignored
+    dx = plant.electric_state_derivative(np.concatenate([q, qd, i]), V)
+    assert dx.shape == (18,)
+    np.testing.assert_array_equal(dx[:6], qd)
+    cur = np.where(L > 0, i, (V - m.kb / m.r * qd) / m.R)   # algebraic current where L = 0
+    tau = m.km / m.r * cur - m.bm / m.r**2 * qd - plant.arm.bias(q, qd)
+    np.testing.assert_allclose(plant.D(q) @ dx[6:12], tau, rtol=0, atol=1e-12 * np.max(np.abs(tau)))
+    di = np.zeros(6)
+    has = L > 0
+    di[has] = (V[has] - m.R[has] * i[has] - m.kb[has] / m.r[has] * qd[has]) / L[has]
+    np.testing.assert_allclose(dx[12:], di, rtol=1e-14)
+    assert np.all(dx[12:][~has] == 0.0) and np.all(np.abs(dx[12:][has]) > 100)
+
+
+def test_electric_state_derivative_with_the_algebraic_current_is_the_plant_without_inductance():
+    # every L = 0: the current is (V - kb qd / r) / R and (qd, qdd) are state_derivative's
+    q, qd = np.full(6, 0.3), np.array([1.0, -0.5, 0.2, 0.0, 0.7, -1.0])
+    V = np.array([5.0, -8.0, 3.0, 2.0, -1.0, 1.5])
+    for plant in (P, PF):
+        dx = plant.electric_state_derivative(np.concatenate([q, qd, np.zeros(6)]), V)
+        ref = plant.state_derivative(np.concatenate([q, qd]), V)
+        np.testing.assert_allclose(dx[:12], ref, rtol=1e-11, atol=1e-11 * np.max(np.abs(ref)))
+        np.testing.assert_array_equal(dx[12:], np.zeros(6))
+
+
+def test_magnetic_energy_by_hand():
+    plant = P.with_motors(P.motors.replace(L=[1e-3, 2e-3, 0.0, 0.0, 4e-3, 0.0]))
+    # 1/2 (1e-3 * 4 + 2e-3 * 1 + 4e-3 * 0.25) = 3.5e-3 J
+    assert plant.magnetic_energy([2.0, -1.0, 7.0, 7.0, 0.5, 7.0]) == pytest.approx(3.5e-3, rel=1e-15)
+    assert P.magnetic_energy(np.ones(6)) == 0.0

@@ -41,3 +41,18 @@ def test_unlimited_joints_build_without_warnings():
 
 def test_the_puma560_builds():
     assert dfl.puma560().n == 6
+
+
+def test_a_singular_inertia_matrix_without_a_zero_diagonal_is_refused():
+    # joints 2 and 3 turn about the same axis (a2 = 0) and link 2 is massless without rotors: q2 - q3
+    # moves nothing, D(q) has rank 2 while every diagonal entry is > 0
+    joints = [DHJoint(a=1.0, d=0.0, alpha=0.0), DHJoint(a=0.0, d=0.0, alpha=0.0), DHJoint(a=0.8, d=0.0, alpha=0.0)]
+    links = [LinkInertia(2.0, (-0.5, 0, 0), (0.0, 0.17, 0.17)), LinkInertia(0.0, (0, 0, 0), (0, 0, 0)),
+             LinkInertia(1.0, (-0.4, 0, 0), (0.0, 0.05, 0.05))]
+    arm = Arm.from_dh(joints, links, name="coaxial")
+    motors = Motors(Jm=[5e-5, 0.0, 0.0], bm=1e-4, km=0.05, kb=0.05, R=1.2, r=1 / 80.0, V_max=24.0)
+    D = arm.mass_matrix(np.zeros(3))
+    assert np.min(np.diag(D)) > 0.1 and abs(np.linalg.det(D)) < 1e-12
+    with pytest.raises(ValueError, match=r"coaxial: the inertia matrix .* is singular \(smallest eigenvalue .* the "
+                                         r"motion of joint [23] moves no inertia"):
+        Plant(arm, motors)
