@@ -520,6 +520,7 @@ def run_module(module: str, tests: list[str], *, functions=None, sample=None, se
                 selection = _Selection(by_line, _statement_lines(ast.parse(original)), tests)
         killed, survivors = 0, []
         cpu = 0.0
+        timeouts = 0
         for i, m in enumerate(chosen, 1):
             run_tests = tests if selection is None else selection.tests_for(m)
             if run_tests is None:
@@ -537,10 +538,14 @@ def run_module(module: str, tests: list[str], *, functions=None, sample=None, se
                 survivors.append(m)
             else:
                 killed += 1
+                timeouts += status == "timeout"
             if not quiet:
                 print(f"  [{i}/{len(chosen)}] {status:8s} {dt:5.1f}s cpu  {m.describe()}{note}", flush=True)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+    if timeouts:
+        print(f"  {timeouts} of the {killed} kills were timeouts (a loaded machine can time out a surviving "
+              f"mutant: re-run those)")
     if not quiet:
         print(f"  CPU time of the mutant runs: {cpu:.0f} s (unmutated run: {base:.1f} s)")
     if show or not quiet:

@@ -265,7 +265,10 @@ def test_report_rows_bandwidth_definition_and_warnings(result):
     row = next(line for line in text.splitlines()
                if line.split()[:3] == ["backward", "0.01", "0"] and "asymptotically" in line)
     cells = row.split()
-    assert cells[:4] == ["backward", "0.01", "0", "-"]
+    assert cells[:4] == ["backward", "0.01", "0", "-"] and cells[5] == "pass"   # Jury on the unreduced loop
+    tustin = next(line for line in text.splitlines()
+                  if line.split()[:3] == ["tustin", "0.01", "0"] and "marginally" in line)
+    assert tustin.split()[3:6] == ["-1.0000", "1.0000", "FAIL"]   # the hidden mode at -1 fails it
     assert float(cells[9]) == pytest.approx(dm_ms, abs=0.005) and 13.0 < dm_ms < 13.5
     assert "\nWarnings\n  - Ts = 0.01 s is 3.5 % longer" in text
     # a design without warnings has no such section
