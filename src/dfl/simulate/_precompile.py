@@ -67,8 +67,11 @@ def compile_plant_side(plant, model):
     it = b.integrator(np.zeros(2 * n), e.DEFAULT_RTOL, e.DEFAULT_ATOL, e.DEFAULT_Q_BOUND, e.DEFAULT_QD_BOUND)
     k._rhs(0.0, it.x, dyn, None, it.f)
     yield
-    # span 0 returns at once: the call only compiles
-    k._integrate(0.0, 0.0, True, dyn, None, b.exponential_integrator(n), it)
+    # span 0 returns at once: the call only compiles (the dense-output bundle as digital_run's)
+    out = b.DigitalOutput(np.zeros(1), np.zeros((1, 2 * n)), np.zeros((1, n)), np.zeros((1, n)),
+                          np.zeros(1, dtype=np.int64))
+    k._advance(0.0, 0.0, True, dyn, None, b.exponential_integrator(n), it,
+               (1, out, 0, np.zeros((7, 2 * n)), np.zeros((4, 4, n))))
 
 
 def compile_dynamics_side(plant, model) -> None:

@@ -56,7 +56,8 @@ def run_digital(run: DigitalRun) -> SimulationResult:
     o = 0
     for k in range(K):
         tk = k * Ts
-        span = T - tk if (k == K - 1 or (k + 1) * Ts > T) else Ts     # as in kernels.digital_run
+        # as in kernels.digital_run: Ts unless the last interval is a partial one
+        span = T - tk if ((k + 1) * Ts > T or (k == K - 1 and (k + 1) * Ts != T)) else Ts
         tk1 = tk + span
         so = law.step(state, x[:n], x[n:], run.q_d[k], run.qd_d[k], run.qdd_d[k])
         for name, val in (("q_measured", so.q_measured), ("qd_estimate", so.qd_estimate), ("error", so.error),

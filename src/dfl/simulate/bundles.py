@@ -38,8 +38,11 @@ __all__ = [
     "sample_record",
 ]
 
-#: Runge-Kutta stages kept by the integrator: the 12 of DOP853 and f at the new point.
-N_STAGE_ROWS = 13
+#: Runge-Kutta stages kept by the integrator: the 12 of DOP853, f at the new point and the
+#: three extra stages of its dense output.
+N_STAGE_ROWS = 16
+#: Rows of the exponential integrator's phi table: the 12 stage nodes and the step's end.
+N_PHI_ROWS = 13
 
 
 class PlantBundle(NamedTuple):
@@ -148,12 +151,14 @@ class Integrator(NamedTuple):
 
     ``x`` (2n,) the state and ``f`` (2n,) its derivative are carried from one call to the
     next (the digital loop's FSAL evaluation); ``step_proposals`` (2,): ``[0]`` the next
-    step, ``[1]`` the first step after a restart (<= 0: none yet). ``stages`` (13, 2n): the
-    stage derivatives. The ``(2n,)`` rows: ``stage_input`` the RK variables of a stage,
-    ``x_new`` / ``f_new`` the new state and its derivative, ``error_5`` / ``error_3``
-    scratch of the exponential variant's error map, ``stage_state`` a stage's true state
-    (exponential variant), ``v_start`` / ``v_new`` the RK variables at the start and the
-    end of a step, then the 5th- and 3rd-order error estimates. ``counters`` (3,) int64:
+    step, ``[1]`` the first step after a restart (<= 0: none yet). ``stages`` (16, 2n): the
+    stage derivatives (the 12 stages, f at the new point, the dense output's 3). The
+    ``(2n,)`` rows: ``stage_input`` the RK variables of a stage, ``x_new`` / ``f_new`` the
+    new state and its derivative, ``error_5`` / ``error_3`` scratch of the exponential
+    variant's error map, ``stage_state`` a stage's true state (exponential variant),
+    ``v_start`` / ``v_new`` the RK variables at the start and the end of a step, then the
+    5th- and 3rd-order error estimates (the dense output reuses them: ``v_start`` the
+    start, ``v_new`` the increment, ``error_3`` / ``error_5`` scratch). ``counters`` (3,) int64:
     right-hand-side evaluations, steps, rejected steps (accumulated). On failure
     ``failure`` (4,) int64 = ``[status, joint, sample, n_output_done]`` and
     ``failure_time[0]`` the time, s.
@@ -336,7 +341,7 @@ def integrator(x, rtol: float, atol: float, q_bound: float = 1e300, qd_bound: fl
 def exponential_integrator(n: int, enabled: bool = True) -> ExponentialIntegrator:
     """An :class:`ExponentialIntegrator` for ``n`` joints, not built yet."""
     return ExponentialIntegrator(bool(enabled), np.zeros(n), np.eye(n), np.eye(n), np.zeros(n + 1),
-                                 np.zeros((N_STAGE_ROWS, 4, n)), np.zeros(2))
+                                 np.zeros((N_PHI_ROWS, 4, n)), np.zeros(2))
 
 
 def sample_record(K: int, n: int) -> SampleRecord:

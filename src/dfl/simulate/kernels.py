@@ -46,7 +46,10 @@ Wanner, *Solving ODEs I*, §II.10) with the coefficients, error estimator
 integration at every sample instant (the held voltage jumps there): the
 derivative is updated with the new voltage (one Cholesky solve), and the first
 step of an interval is tried with the size the controller proposed after the first
-step of the previous interval.
+step of the previous interval. Output points inside an interval come from the pair's
+dense output (Hairer's 7th-order interpolant: three more evaluations in a step that
+holds one), not from steps ending there. A step that would cross the slope jump of an
+asymmetric Coulomb friction at zero velocity ends on it instead (:func:`_kink_landing`).
 
 Optionally (``IF.enabled``, the digital loop's default "exponential" integrator) the
 same pair is applied after taking the motors' linear velocity damping out exactly
@@ -71,6 +74,7 @@ from ..models.compiled import (
     _rnea_core,
     _zero_unrelated,
 )
+from ._dop853_tableau import _A, _A_EXTRA, _B, _C, _C_EXTRA, _D, _E3, _E5, _NST
 
 _configure_numba_cache()   # before the @njit(cache=True) decorators below (compiled.py ran it too)
 
@@ -117,124 +121,8 @@ _MIN_FACTOR = 0.2
 _MAX_FACTOR = 10.0
 _ERROR_EXPONENT = -1.0 / 8.0
 _EPS = np.finfo(np.float64).eps
-
-# --------------------------------------------------------------------------- DOP853 tableau
-# Copied from scipy/integrate/_ivp/dop853_coefficients.py (BSD-3-Clause; Hairer's dop853.f).
-_C = np.array([
-    0.0,
-    0.05260015195876773,
-    0.0789002279381516,
-    0.1183503419072274,
-    0.2816496580927726,
-    0.3333333333333333,
-    0.25,
-    0.3076923076923077,
-    0.6512820512820513,
-    0.6,
-    0.8571428571428571,
-    1.0,
-])
-
-_A = np.zeros((12, 12))
-_A[1, 0] = 0.05260015195876773
-_A[2, 0] = 0.0197250569845379
-_A[2, 1] = 0.0591751709536137
-_A[3, 0] = 0.02958758547680685
-_A[3, 2] = 0.08876275643042054
-_A[4, 0] = 0.2413651341592667
-_A[4, 2] = -0.8845494793282861
-_A[4, 3] = 0.924834003261792
-_A[5, 0] = 0.037037037037037035
-_A[5, 3] = 0.17082860872947386
-_A[5, 4] = 0.12546768756682242
-_A[6, 0] = 0.037109375
-_A[6, 3] = 0.17025221101954405
-_A[6, 4] = 0.06021653898045596
-_A[6, 5] = -0.017578125
-_A[7, 0] = 0.03709200011850479
-_A[7, 3] = 0.17038392571223998
-_A[7, 4] = 0.10726203044637328
-_A[7, 5] = -0.015319437748624402
-_A[7, 6] = 0.008273789163814023
-_A[8, 0] = 0.6241109587160757
-_A[8, 3] = -3.3608926294469414
-_A[8, 4] = -0.868219346841726
-_A[8, 5] = 27.59209969944671
-_A[8, 6] = 20.154067550477894
-_A[8, 7] = -43.48988418106996
-_A[9, 0] = 0.47766253643826434
-_A[9, 3] = -2.4881146199716677
-_A[9, 4] = -0.590290826836843
-_A[9, 5] = 21.230051448181193
-_A[9, 6] = 15.279233632882423
-_A[9, 7] = -33.28821096898486
-_A[9, 8] = -0.020331201708508627
-_A[10, 0] = -0.9371424300859873
-_A[10, 3] = 5.186372428844064
-_A[10, 4] = 1.0914373489967295
-_A[10, 5] = -8.149787010746927
-_A[10, 6] = -18.52006565999696
-_A[10, 7] = 22.739487099350505
-_A[10, 8] = 2.4936055526796523
-_A[10, 9] = -3.0467644718982196
-_A[11, 0] = 2.273310147516538
-_A[11, 3] = -10.53449546673725
-_A[11, 4] = -2.0008720582248625
-_A[11, 5] = -17.9589318631188
-_A[11, 6] = 27.94888452941996
-_A[11, 7] = -2.8589982771350235
-_A[11, 8] = -8.87285693353063
-_A[11, 9] = 12.360567175794303
-_A[11, 10] = 0.6433927460157636
-
-_B = np.array([
-    0.054293734116568765,
-    0.0,
-    0.0,
-    0.0,
-    0.0,
-    4.450312892752409,
-    1.8915178993145003,
-    -5.801203960010585,
-    0.3111643669578199,
-    -0.1521609496625161,
-    0.20136540080403034,
-    0.04471061572777259,
-])
-
-_E3 = np.array([
-    -0.18980075407240762,
-    0.0,
-    0.0,
-    0.0,
-    0.0,
-    4.450312892752409,
-    1.8915178993145003,
-    -5.801203960010585,
-    -0.4226823213237919,
-    -0.1521609496625161,
-    0.20136540080403034,
-    0.02265179219836082,
-    0.0,
-])
-
-_E5 = np.array([
-    0.01312004499419488,
-    0.0,
-    0.0,
-    0.0,
-    0.0,
-    -1.2251564463762044,
-    -0.4957589496572502,
-    1.6643771824549864,
-    -0.35032884874997366,
-    0.3341791187130175,
-    0.08192320648511571,
-    -0.022355307863886294,
-    0.0,
-])
-
-_NST = 12  # stages; K has _NST + 1 rows (the last one is f at the new point)
+#: A friction kink predicted within this fraction of a step is crossed, not landed on (_kink_landing).
+_KINK_MIN_FRACTION = 1e-6
 
 
 # --------------------------------------------------------------------------- dynamics
@@ -548,19 +436,23 @@ def _phis(lam, tau):
     return em1 + 1.0, em1 / lam, (em1 - x) / (lam * lam)
 
 
+@numba.njit(cache=True, inline="always")
+def _phi_row(lam, tau, tb):
+    """``tb (4, n) <- (exp(lam tau), psi1, psi2, exp(-lam tau))``: one node's row of the phi table."""
+    for i in range(lam.shape[0]):
+        e, p1, p2 = _phis(lam[i], tau)
+        tb[0, i] = e
+        tb[1, i] = p1
+        tb[2, i] = p2
+        tb[3, i] = 1.0 / e
+
+
 @numba.njit(cache=True)
 def _phi_table(lam, h, tab):
     """``tab[s] = (exp(lam tau), psi1, psi2, exp(-lam tau))`` at the 12 stage nodes ``tau = c_s h``
     and (``s = 12``) at ``tau = h``; shape (13, 4, n)."""
-    n = lam.shape[0]
     for s in range(_NST + 1):
-        tau = h if s == _NST else _C[s] * h
-        for i in range(n):
-            e, p1, p2 = _phis(lam[i], tau)
-            tab[s, 0, i] = e
-            tab[s, 1, i] = p1
-            tab[s, 2, i] = p2
-            tab[s, 3, i] = 1.0 / e
+        _phi_row(lam, h if s == _NST else _C[s] * h, tab[s])
 
 
 @numba.njit(cache=True, inline="always")
@@ -859,7 +751,167 @@ def _rejected_factor(err):
 
 
 @numba.njit(cache=True)
+def _kink_landing(P, x, f, h, h_min):
+    """The step ``h`` from ``(x, f)``, cut short to end where a joint velocity reaches zero.
+
+    With Coulomb levels that differ by direction (``coulomb_pos != -coulomb_neg``) the
+    smoothed friction ``level(qd) tanh(qd / band)`` is continuous at ``qd = 0`` but its slope
+    jumps there (from ``-coulomb_neg / band`` to ``coulomb_pos / band``). A step across that
+    kink has an error of the first order in its length, which the step-size controller
+    (built for the 8th order) answers with rejection after rejection, down to ~1e-7 s: in a
+    limit cycle that reverses every joint velocity in every sample interval, most of the
+    integrator's work. A velocity ``w`` heading to zero with acceleration ``a`` (``w a < 0``)
+    reaches it after about ``-w / a``; the step ends there instead, and the next one starts
+    on the kink or a little before it (its crossing is predicted again, ever closer, until
+    it falls within the first ``_KINK_MIN_FRACTION`` of the step, where its error is
+    negligible). Crossings closer than ``h_min`` (s) are left alone too, and so is the sign
+    function (``band = 0``: a jump, not a kink). Only step sizes change; the error control
+    accepts or rejects as before. ``P`` a :class:`PlantBundle`. Returns the step, s (``<= h``).
+    """
+    band = P.coulomb_band
+    if not (band > 0.0):
+        return h
+    n = x.shape[0] // 2
+    cpos = P.coulomb_pos
+    cneg = P.coulomb_neg
+    out = h
+    for i in range(n):
+        if cpos[i] != -cneg[i]:
+            w = x[n + i]
+            a = f[n + i]
+            if w * a < 0.0:
+                t_cross = -w / a
+                if t_cross < out and t_cross > _KINK_MIN_FRACTION * h and t_cross > h_min:
+                    out = t_cross
+    return out
+
+
+@numba.njit(cache=True)
+def _dense_prepare(t, h, dyn, law, IF, it, F, tab):
+    """Interpolation coefficients of the step just accepted from ``(t, it.x)`` of size ``h``.
+
+    Hairer's dense output of DOP853 (as scipy's ``DOP853._dense_output_impl``), called
+    right after :func:`_dop853_step` (``it.stages[:12]`` its stages, ``it.f_new`` f at the
+    new point): ``stages[12]`` <- the stage at the new point, ``stages[13:16]`` <- the three
+    extra stages, ``F`` (7, 2n) <- the coefficients of the interpolating polynomial,
+    ``it.v_start`` <- the integration variables at the start. The polynomial is in the
+    integration variables: ``(q, qd)``, or for the exponential variant the RK variables
+    ``(v_q, v_z)``, whose extra stages are evaluated and mapped like the others (their phi
+    functions in ``tab[0:3]``, ``tab`` (4, 4, n)); :func:`_dense_state` maps a point back.
+    Three right-hand-side evaluations; returns False if D(q) was not positive definite at
+    one of them.
+    """
+    x = it.x
+    K = it.stages
+    n2 = x.shape[0]
+    n = n2 // 2
+    ytmp = it.stage_input
+    ys = it.stage_state
+    v0 = it.v_start
+    dv = it.v_new
+    cz = dyn.scratch.exponential_work
+    ok = True
+    if IF is not None and IF.enabled:
+        Ti = IF.modes_inverse
+        for i in range(n):
+            v0[i] = x[i]
+            a = 0.0
+            for j in range(n):
+                a += Ti[i, j] * x[n + j]
+            v0[n + i] = a
+    else:
+        for i in range(n2):
+            v0[i] = x[i]
+    for i in range(n2):
+        dv[i] = 0.0
+    for j in range(_NST):
+        bj = _B[j]
+        if bj != 0.0:
+            for i in range(n2):
+                dv[i] += bj * K[j, i]
+    for i in range(n2):
+        dv[i] = h * dv[i]
+    # the stage at the new point (the exponential variant: G there, from z_new and f_new)
+    if IF is not None and IF.enabled:
+        for i in range(n2):
+            ytmp[i] = v0[i] + dv[i]
+        _if_state(ytmp, cz, IF.phi_table[_NST], IF.modes, ys)
+        _if_stage(it.f_new, cz, IF.lam, IF.phi_table[_NST], IF.modes, IF.modes_inverse, K[_NST])
+    else:
+        for i in range(n2):
+            K[_NST, i] = it.f_new[i]
+    for s in range(3):
+        row = _NST + 1 + s
+        tau = _C_EXTRA[s] * h
+        for i in range(n2):
+            ytmp[i] = 0.0
+        for j in range(row):
+            a = _A_EXTRA[s, j]
+            if a != 0.0:
+                for i in range(n2):
+                    ytmp[i] += a * K[j, i]
+        for i in range(n2):
+            ytmp[i] = v0[i] + h * ytmp[i]
+        if IF is not None and IF.enabled:
+            _phi_row(IF.lam, tau, tab[s])
+            _if_state(ytmp, cz, tab[s], IF.modes, ys)
+            if not _rhs(t + tau, ys, dyn, law, K[row]):
+                ok = False
+            _if_stage(K[row], cz, IF.lam, tab[s], IF.modes, IF.modes_inverse, K[row])
+        else:
+            if not _rhs(t + tau, ytmp, dyn, law, K[row]):
+                ok = False
+    it.counters[0] += 3
+    for i in range(n2):
+        F[0, i] = dv[i]
+        F[1, i] = h * K[0, i] - dv[i]
+        F[2, i] = 2.0 * dv[i] - h * (K[_NST, i] + K[0, i])
+    for r in range(4):
+        for i in range(n2):
+            F[3 + r, i] = 0.0
+        for j in range(_NST + 4):
+            d = _D[r, j]
+            if d != 0.0:
+                for i in range(n2):
+                    F[3 + r, i] += d * K[j, i]
+        for i in range(n2):
+            F[3 + r, i] = h * F[3 + r, i]
+    return ok
+
+
+@numba.njit(cache=True)
+def _dense_state(theta, h, dyn, IF, it, F, tab, y):
+    """``y`` (2n,) <- the state at ``t + theta h`` (``0 < theta <= 1``) of the step that
+    :func:`_dense_prepare` prepared (scipy's ``Dop853DenseOutput``; the exponential variant
+    maps the interpolated RK variables with the phi functions at ``theta h``, in ``tab[3]``)."""
+    n2 = y.shape[0]
+    v0 = it.v_start
+    vt = it.error_3
+    for i in range(n2):
+        acc = 0.0
+        for r in range(6, -1, -1):
+            acc += F[r, i]
+            acc *= theta if r % 2 == 0 else 1.0 - theta
+        vt[i] = v0[i] + acc
+    if IF is not None and IF.enabled:
+        _phi_row(IF.lam, theta * h, tab[3])
+        _if_state(vt, dyn.scratch.exponential_work, tab[3], IF.modes, y)
+    else:
+        for i in range(n2):
+            y[i] = vt[i]
+
+
+@numba.njit(cache=True)
 def _integrate(t0, span, restart, dyn, law, IF, it):
+    """Advance ``it.x`` from t0 to t0 + span (``it.f`` = f(t0, x) on entry, f at the end on exit). Returns status.
+
+    :func:`_advance` without dense output.
+    """
+    return _advance(t0, span, restart, dyn, law, IF, it, None)
+
+
+@numba.njit(cache=True)
+def _advance(t0, span, restart, dyn, law, IF, it, dense):
     """Advance ``it.x`` from t0 to t0 + span (``it.f`` = f(t0, x) on entry, f at the end on exit). Returns status.
 
     Steps are taken in the local time ``tau`` in ``[0, span]``, so a step covering the
@@ -875,7 +927,17 @@ def _integrate(t0, span, restart, dyn, law, IF, it):
     the (usually longer) step that ended it; this avoids most step rejections. When that
     proposal is at least ``_SAFETY * span`` (the controller predicts a scaled error <= 1
     for the whole interval), the whole interval is tried in one step: on the PUMA 560 at
-    Ts = 0.01 s this takes one step per interval instead of 1.23 on average.
+    Ts = 0.01 s this takes one step per interval instead of 1.23 on average. A step that
+    would cross a Coulomb friction kink is cut to end on it (:func:`_kink_landing`); a
+    step cut short, there or at the end of the interval, keeps the previous proposal if
+    that is larger.
+
+    ``dense``: None, or ``(n_dense, out, o0, F, tab)``: record the state and the plant's
+    acceleration at the ``n_dense - 1`` points ``tau = j span / n_dense`` (``j = 1 ..
+    n_dense - 1``) in rows ``o0 + j`` of ``out.x`` and ``out.qdd`` (``out`` a
+    :class:`DigitalOutput`) from the integrator's dense output (:func:`_dense_prepare`,
+    scratch ``F`` (7, 2n) and ``tab`` (4, 4, n)) and one right-hand-side evaluation each;
+    the steps are the same as without. ``it.failure[3]`` <- ``o0 + j + 1`` after each point.
     """
     x = it.x
     f = it.f
@@ -884,6 +946,7 @@ def _integrate(t0, span, restart, dyn, law, IF, it):
     info = it.failure
     finfo = it.failure_time
     n2 = x.shape[0]
+    n = n2 // 2
     xnew = it.x_new
     fnew = it.f_new
     tau = 0.0
@@ -899,10 +962,16 @@ def _integrate(t0, span, restart, dyn, law, IF, it):
         h = _initial_step(t0, span, dyn, law, it)
     min_step = 10.0 * _EPS * max(abs(t0), abs(t0 + span))
     steps = 0
+    j_out = 1
     while tau < span:
         remaining = span - tau
         clipped = h >= remaining
         h_try = remaining if clipped else h
+        h_land = _kink_landing(dyn.plant, x, f, h_try, min_step)
+        cut = h_land < h_try
+        if cut:
+            h_try = h_land
+            clipped = False
         rejected = False
         while True:
             if h_try < min_step:
@@ -921,22 +990,51 @@ def _integrate(t0, span, restart, dyn, law, IF, it):
                 break
             h_try *= _rejected_factor(err)
             clipped = False
+            cut = False
             rejected = True
             stats[2] += 1
         stats[1] += 1
         steps += 1
-        tau = span if clipped else tau + h_try
+        tau_new = span if clipped else tau + h_try
+        good = _check_state(xnew, it.q_bound, it.qd_bound, info)
+        if dense is not None and good:
+            n_dense = dense[0]
+            out = dense[1]
+            sub = span / n_dense
+            if j_out < n_dense and j_out * sub <= tau_new:
+                if not _dense_prepare(t0 + tau, h_try, dyn, law, IF, it, dense[3], dense[4]):
+                    info[0] = STATUS_NOT_PD
+                    info[1] = -1
+                    finfo[0] = t0 + tau
+                    return STATUS_NOT_PD
+                while j_out < n_dense and j_out * sub <= tau_new:
+                    o = dense[2] + j_out
+                    y = out.x[o]
+                    _dense_state((j_out * sub - tau) / h_try, h_try, dyn, IF, it, dense[3], dense[4], y)
+                    fo = it.error_5
+                    ok = _rhs(t0 + j_out * sub, y, dyn, law, fo)
+                    stats[0] += 1
+                    if not ok:
+                        info[0] = STATUS_NOT_PD
+                        info[1] = -1
+                        finfo[0] = t0 + j_out * sub
+                        return STATUS_NOT_PD
+                    for i in range(n):
+                        out.qdd[o, i] = fo[n + i]
+                    info[3] = o + 1
+                    j_out += 1
+        tau = tau_new
         for i in range(n2):
             x[i] = xnew[i]
             f[i] = fnew[i]
-        if not _check_state(x, it.q_bound, it.qd_bound, info):
+        if not good:
             finfo[0] = t0 + tau
             return info[0]
         if first:
             hstate[1] = h_next
             first = False
-        # a step cut short to land on t1 keeps the previous proposal if that is larger
-        h = max(h_next, h) if clipped else h_next
+        # a step cut short (to land on t1 or on a friction kink) keeps the previous proposal if that is larger
+        h = max(h_next, h) if (clipped or cut) else h_next
         if steps > _MAX_STEPS_PER_INTERVAL:
             info[0] = STATUS_MAX_STEPS
             info[1] = -1
@@ -955,8 +1053,11 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
     controller's model ``loop.model``, push the command through the delay line, then
     integrate the plant ``dyn.plant`` with the applied (held) voltage ``dyn.V`` to
     ``min(t_{k+1}, t_end)``, recording ``loop.points_per_interval`` equally spaced output
-    points per interval (the first at ``t_k``). The final output point (``t_end``) is
-    recorded when ``k1 == loop.n_samples``.
+    points per interval (the first at ``t_k``, the others from the integrator's dense
+    output: the steps do not depend on the number of points). The final output point
+    (``t_end``) is recorded when ``k1 == loop.n_samples``. Every interval but a partial
+    last one is exactly ``Ts`` long, so the first samples of a run are, to the last bit,
+    those of any shorter run that ends on a sample instant.
 
     Parameters
     ----------
@@ -1022,10 +1123,15 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
     u = S.u
     qm = S.q_measured
     qde = S.qd_estimate
+    # scratch of the dense output: its polynomial and the phi functions at its nodes
+    F_dense = np.zeros((7, 2 * n))
+    phi_dense = np.zeros((4, 4, n))
     for k in range(k0, k1):
         tk = k * Ts
-        span = Ts                      # exactly Ts for every full interval
-        if k == n_samples - 1 or (k + 1) * Ts > t_end:
+        # exactly Ts for every full interval, the last one too when t_end is a sample instant
+        # (then a run is, sample for sample, the beginning of any longer one)
+        span = Ts
+        if (k + 1) * Ts > t_end or (k == n_samples - 1 and (k + 1) * Ts != t_end):
             span = t_end - tk
         # ---- D(q_k) (upper triangle + Cholesky factor in S.inertia, diagonal in
         # S.inertia_diagonal) and c + g in S.bias at x(t_k): the integrator's evaluations use
@@ -1151,16 +1257,17 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
                 for i in range(n):
                     qref[i] = x[i]
                 qref[n] = 1.0
+        # output points t_k + j span / n_dense: x(t_k), then the integrator's dense output (one
+        # integration over the interval, the same steps for any n_dense)
         sub = span / n_dense
+        o0 = k * n_dense
         for j in range(n_dense):
-            o = k * n_dense + j
-            tj = tk + j * sub
-            _record_output(out, o, tj, x, f, Vh, k)
-            st = _integrate(tj, sub, j == 0, dyn, None, IF, it)
-            if st != STATUS_OK:
-                info[2] = k
-                info[3] = o + 1
-                return st
+            _record_output(out, o0 + j, tk + j * sub, x, f, Vh, k)
+        info[3] = o0 + 1
+        st = _advance(tk, span, True, dyn, None, IF, it, (n_dense, out, o0, F_dense, phi_dense))
+        if st != STATUS_OK:
+            info[2] = k
+            return st
         if k == n_samples - 1:
             _record_output(out, n_samples * n_dense, t_end, x, f, Vh, k)
     info[0] = STATUS_OK
@@ -1260,15 +1367,16 @@ def integrate_held(t0, t1, dyn, it, IF):
 
 # --------------------------------------------------------------------------- cache consistency
 def _drop_stale_cache() -> None:
-    """Delete this module's numba cache when it or :mod:`dfl.models.compiled` (whose
-    rigid-body code the kernels inline) changed since it was written
-    (:func:`dfl._numba_cache.drop_stale_cache`)."""
+    """Delete this module's numba cache when it, :mod:`dfl.models.compiled` (whose
+    rigid-body code the kernels inline) or the DOP853 tableau (compiled in as constants)
+    changed since it was written (:func:`dfl._numba_cache.drop_stale_cache`)."""
     from pathlib import Path
 
     from .._numba_cache import drop_stale_cache
     from ..models import compiled
+    from . import _dop853_tableau
 
-    drop_stale_cache(digital_run, "kernels", (Path(__file__), *compiled.SOURCES))
+    drop_stale_cache(digital_run, "kernels", (Path(__file__), Path(_dop853_tableau.__file__), *compiled.SOURCES))
 
 
 _drop_stale_cache()
