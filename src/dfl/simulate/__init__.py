@@ -35,6 +35,7 @@ if TYPE_CHECKING:  # the names, for type checkers; at run time they load on firs
         mismatched_plant,
         simulate_continuous,
         simulate_digital,
+        simulate_digital_horizons,
     )
     from .results import RunSummary, SimulationDiverged, SimulationResult
     from .sampled import simulate_sampled
@@ -68,6 +69,7 @@ _LAZY = {
     "mismatched_plant": ".engine",
     "simulate_continuous": ".engine",
     "simulate_digital": ".engine",
+    "simulate_digital_horizons": ".engine",
     "simulate_sampled": ".sampled",
     "RunSummary": ".results",
     "SimulationDiverged": ".results",
@@ -107,6 +109,7 @@ __all__ = [
     "mismatched_plant",
     "simulate_continuous",
     "simulate_digital",
+    "simulate_digital_horizons",
     "simulate_sampled",
     "RunSummary",
     "SimulationDiverged",

@@ -15,10 +15,10 @@ import numpy as np
 
 from . import bundles as _b
 from . import kernels as _k
-from .results import SimulationResult
+from .results import SimulationDiverged, SimulationResult
 from .runs import ContinuousRun, DigitalRun, digital_records, digital_result, diverged, post_process
 
-__all__ = ["run_digital", "run_continuous"]
+__all__ = ["run_digital", "run_digital_horizons", "run_continuous"]
 
 _PROGRESS_CHUNKS = 50
 
@@ -30,7 +30,7 @@ def _gains_meta(gains) -> dict:
 
 def run_digital(run: DigitalRun) -> SimulationResult:
     """The digital loop of ``run`` by :func:`dfl.simulate.kernels.digital_run` (in chunks with a progress callback)."""
-    plant, n, K = run.plant, run.n, run.K
+    plant = run.plant
     if plant.motors.has_inductance:
         # the armature currents are states: the compiled loop of dfl.simulate.electric
         from .sampled import simulate_digital_electric
@@ -45,8 +45,24 @@ def run_digital(run: DigitalRun) -> SimulationResult:
         if run.progress is not None:
             run.progress(1.0)
         return res
+    (outcome,) = run_digital_horizons(run, [run])
+    if isinstance(outcome, SimulationDiverged):
+        raise outcome
+    return outcome
+
+
+def run_digital_horizons(run: DigitalRun, runs) -> list:
+    """The digital loop of ``run`` (motors without inductance) and, on the way, the shorter ``runs``.
+
+    ``runs``: :class:`DigitalRun` of the same loop at durations up to ``run.duration``,
+    shortest first, each but ``run`` itself ending on a sample instant (``K Ts ==
+    duration``): its samples are the first of ``run``'s (:func:`dfl.simulate.kernels.digital_run`),
+    its end point the state at its last sample interval's end. Returns, per entry of
+    ``runs``, its :class:`SimulationResult` or :class:`SimulationDiverged` (not raised), the
+    same as running it alone.
+    """
     wall0 = _time.perf_counter()
-    meta = run.meta
+    plant, n, K = run.plant, run.n, run.K
     cp = run.controller_plant
     qres = run.quantization
     d = run.delay_samples
@@ -72,22 +88,36 @@ def run_digital(run: DigitalRun) -> SimulationResult:
     IF = _b.exponential_integrator(n, run.integrator == "exponential")
     rec, out = digital_records(run)
     chunk = K if run.progress is None else max(1, math.ceil(K / _PROGRESS_CHUNKS))
-    status = 0
-    for k0 in range(0, K, chunk):
-        k1 = min(K, k0 + chunk)
+    ends = sorted({*range(chunk, K, chunk), *(r.K for r in runs if r.K < K), K})
+    outcomes: list = [None] * len(runs)
+    stats, info = it.counters, it.failure
+    k0 = 0
+    for k1 in ends:
         status = _k.digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out)
+        for i, r in enumerate(runs):
+            if outcomes[i] is not None or (status == 0 and r.K > k1):
+                continue
+            meta = dict(r.meta, n_rhs_evaluations=int(stats[0]), n_steps=int(stats[1]),
+                        n_rejected_steps=int(stats[2]), wall_time_s=_time.perf_counter() - wall0)
+            if status != 0:
+                partial = digital_result(r, rec, out, int(info[3]), int(info[2]) + 1, meta)
+                outcomes[i] = diverged("digital", status, float(it.failure_time[0]), int(info[1]), it.x, n,
+                                       r.q_bound, r.qd_bound, partial)
+            elif r.K < K:
+                # its end point: the state at t_end and its derivative and voltage before the next sample
+                o = r.K * r.N
+                end = _b.DigitalOutput(out.t[:o + 1].copy(), out.x[:o + 1].copy(), out.qdd[:o + 1].copy(),
+                                       out.V[:o + 1].copy(), out.sample[:o + 1].copy())
+                end.t[o], end.x[o], end.qdd[o], end.V[o], end.sample[o] = r.duration, it.x, it.f[n:], dyn.V, r.K - 1
+                outcomes[i] = digital_result(r, rec, end, r.n_out, r.K, meta)
+            else:
+                outcomes[i] = digital_result(r, rec, out, r.n_out, r.K, meta)
         if status != 0:
             break
         if run.progress is not None:
             run.progress(k1 / K)
-    stats, info = it.counters, it.failure
-    meta.update(n_rhs_evaluations=int(stats[0]), n_steps=int(stats[1]), n_rejected_steps=int(stats[2]),
-                wall_time_s=_time.perf_counter() - wall0)
-    if status != 0:
-        partial = digital_result(run, rec, out, int(info[3]), int(info[2]) + 1, meta)
-        raise diverged("digital", status, float(it.failure_time[0]), int(info[1]), it.x, n, run.q_bound,
-                       run.qd_bound, partial)
-    return digital_result(run, rec, out, run.n_out, K, meta)
+        k0 = k1
+    return outcomes
 
 
 def run_continuous(run: ContinuousRun) -> SimulationResult:

@@ -47,13 +47,14 @@ from .._validation import as_per_joint, as_vector, check_scalar
 from ..control.laws import VELOCITY_ESTIMATES, DigitalComputedTorqueLaw, encoder_resolution
 from ..models.plant import Plant
 from . import bundles as _bundles
-from .results import SimulationResult
+from .results import SimulationDiverged, SimulationResult
 from .runs import ContinuousRun, DigitalRun, diverged, post_process
 from .trajectories import Trajectory, check_limits
 
 __all__ = [
     "simulate_continuous",
     "simulate_digital",
+    "simulate_digital_horizons",
     "mismatched_plant",
     "double_integrator_plant",
     "BACKENDS",
@@ -420,6 +421,74 @@ def simulate_digital(plant: Plant, controller, gains, trajectory: Trajectory, du
     SimulationDiverged
         If the state blows up; ``.partial_result`` holds the run up to then.
     """
+    run = _digital_run(plant, controller, gains, trajectory, duration, delay_samples=delay_samples,
+                       encoder_counts=encoder_counts, velocity=velocity, controller_plant=controller_plant,
+                       saturate=saturate, x0=x0, output=output, points_per_interval=points_per_interval, rtol=rtol,
+                       atol=atol, backend=backend, progress=progress, check_joint_limits=check_joint_limits,
+                       q_bound=q_bound, qd_bound=qd_bound, integrator=integrator)
+    return _backend(backend).run_digital(run)
+
+
+def simulate_digital_horizons(plant: Plant, controller, gains, trajectory: Trajectory, durations, **options) -> tuple:
+    """:func:`simulate_digital` at several durations from one run to the longest.
+
+    Parameters
+    ----------
+    plant, controller, gains, trajectory
+        As for :func:`simulate_digital`.
+    durations : sequence of float
+        Simulated times, s (> 0, any order).
+    **options
+        The keyword arguments of :func:`simulate_digital` (``progress`` reports the
+        longest run).
+
+    Returns
+    -------
+    tuple
+        Per duration, in the order given: the :class:`SimulationResult` that
+        ``simulate_digital(..., duration, **options)`` returns, or the
+        :class:`SimulationDiverged` it raises, to the last bit (its wall time apart). A
+        duration that ends on a sample instant is read off the longest run (the compiled
+        backend without inductance: the first samples of a run are those of the shorter
+        run, see :func:`dfl.simulate.kernels.digital_run`); any other is run on its own.
+
+    Raises
+    ------
+    ValueError
+        Bad input (before any work).
+    """
+    durations = [check_scalar("durations[]", T, lower=0.0, strict=True, unit="s") for T in durations]
+    if not durations:
+        raise ValueError("durations must not be empty")
+    runs = [_digital_run(plant, controller, gains, trajectory, T, **options) for T in durations]
+    longest = max(range(len(runs)), key=lambda i: runs[i].duration)
+    shared = [i for i, r in enumerate(runs)
+              if i == longest or (r.K * r.Ts == r.duration and r.duration <= runs[longest].duration)]
+    backend = options.get("backend", "compiled")
+    outcomes: list = [None] * len(runs)
+    if backend == "compiled" and not plant.motors.has_inductance and len(shared) > 1:
+        from .backend_compiled import run_digital_horizons
+
+        order = sorted(shared, key=lambda i: runs[i].duration)
+        for i, outcome in zip(order, run_digital_horizons(runs[longest], [runs[i] for i in order])):
+            outcomes[i] = outcome
+    for i, run in enumerate(runs):
+        if outcomes[i] is None:
+            try:
+                outcomes[i] = _backend(backend).run_digital(run)
+            except SimulationDiverged as exc:
+                outcomes[i] = exc
+    return tuple(outcomes)
+
+
+def _digital_run(plant: Plant, controller, gains, trajectory: Trajectory, duration: float, *,
+                 delay_samples: int = 0, encoder_counts=None, velocity: str = "sampled",
+                 controller_plant: Plant | None = None, saturate: bool = True, x0=None,
+                 output: str = "samples", points_per_interval: int = 10, rtol: float = DEFAULT_RTOL,
+                 atol: float = DEFAULT_ATOL, backend: str = "compiled", progress=None,
+                 check_joint_limits: bool = True, q_bound: float = DEFAULT_Q_BOUND,
+                 qd_bound: float = DEFAULT_QD_BOUND, integrator: str = "exponential") -> DigitalRun:
+    """The checked :class:`DigitalRun` of :func:`simulate_digital`'s arguments (ValueError if bad)."""
     plant, n, T, x0, rtol, atol, qb, qdb, cp = _check_common(
         plant, trajectory, duration, x0, rtol, atol, controller_plant, backend, progress, q_bound, qd_bound,
         check_joint_limits)
@@ -476,4 +545,4 @@ def simulate_digital(plant: Plant, controller, gains, trajectory: Trajectory, du
                      q_bound=qb, qd_bound=qdb, integrator=integrator, progress=progress, K=K, t_samples=t_samples,
                      q_d=q_d, qd_d=qd_d, qdd_d=qdd_d, V_max=Vmax, law=law, V_hold=V_hold, sat_hold=sat_hold,
                      meta=meta)
-    return _backend(backend).run_digital(run)
+    return run

@@ -471,6 +471,18 @@ class Study:
             controller = opts.controller(gains)
         return simulate_digital(plant, controller, gains, traj, duration, **kw)
 
+    def simulate_digital_horizons(self, durations, *, options: SimulationOptions | None = None, gains=None,
+                                  trajectory=None, **overrides) -> tuple:
+        """:meth:`simulate_digital` at each of ``durations`` (s) from one run to the longest
+        (:func:`dfl.simulate.simulate_digital_horizons`): per duration its result, or the
+        :class:`~dfl.simulate.SimulationDiverged` that run raises."""
+        from ..simulate import simulate_digital_horizons
+        controller = self.controller() if options is None and gains is None else None
+        opts, gains, plant, traj, _, kw = self._run_setup(options, gains, trajectory, overrides, "digital_kwargs")
+        if controller is None:
+            controller = opts.controller(gains)
+        return simulate_digital_horizons(plant, controller, gains, traj, durations, **kw)
+
     def simulate_continuous(self, *, options: SimulationOptions | None = None, gains=None, trajectory=None,
                             **overrides):
         """Run the continuous loop of this study (:func:`dfl.simulate.simulate_continuous`); see
