@@ -59,6 +59,22 @@ def test_a_cell_equals_the_same_run_through_dfl_simulate(table):
     assert cell.max_abs_voltage_V == max(run["max_abs_voltage_V"])
 
 
+@pytest.mark.parametrize("key, method, flags", [("nominal", "backward", []),
+                                                ("coulomb", "tustin", ["--coulomb"])])
+def test_a_cell_at_both_horizons_equals_dfl_simulate(table, key, method, flags):
+    """Both horizons of a cell come from one run (its first 2 s are the 2 s run): each equals
+    `dfl simulate` with that duration to the last digit, the friction limit cycle of Tustin
+    (which amplifies any difference) included."""
+    cell = table.cell(key, method, 0)
+    for duration, err, sat in ((2.0, cell.max_abs_error_rad, cell.saturated_fraction),
+                               (LONG, cell.max_abs_error_long_rad, cell.saturated_fraction_long)):
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out):
+            assert main(["simulate", "--method", method, "--duration", f"{duration:g}", *flags, "--json"]) == 0
+        run = json.loads(out.getvalue())["run"]
+        assert err == max(run["max_abs_error_rad"]) and sat == max(run["saturated_fraction"])
+
+
 def test_backward_column_converges_but_friction_settles_slowly(table):
     for p in default_perturbations(6):
         for d in p.delays:

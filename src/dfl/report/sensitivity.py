@@ -146,21 +146,34 @@ def _options(study, base, changes: dict):
     return dataclasses.replace(base, **changes)
 
 
-def _run_case(study, label: str, opts, gains, rho) -> SensitivityRow:
-    """One case's run, metrics and verdict (a diverging run becomes a row, never an exception)."""
+def _run_group(study, group, gains) -> list:
+    """The cases of ``group`` ((index, label, options, rho), options equal but for the duration)
+    from one run to the longest duration: ``(index, row)`` each, a diverging run a row, never an
+    exception. Each run is the one ``study.simulate_digital`` makes with its options
+    (:meth:`dfl.study.Study.simulate_digital_horizons`)."""
     from ..simulate import SimulationDiverged
     from ..simulate.verdict import classify_failure, classify_run
 
-    try:
-        # dense output, as `dfl simulate`: the extremes between samples count too
-        r = study.simulate_digital(options=opts, gains=gains, output="dense")
-    except SimulationDiverged as exc:
-        return SensitivityRow(label, opts.method, None, None, None, None, None, diverged=str(exc),
-                              verdict=classify_failure(exc, spectral_radius=rho), delay_samples=opts.delay_samples)
-    s = r.summary()
-    return SensitivityRow(label, opts.method, s.max_abs_error_rad, s.rms_error_rad, s.max_abs_voltage_V,
-                          s.saturated_fraction, alternating_component(r.V_samples),
-                          verdict=classify_run(r, spectral_radius=rho), delay_samples=opts.delay_samples)
+    # dense output, as `dfl simulate`: the extremes between samples count too
+    outcomes = study.simulate_digital_horizons([t[2].duration_s for t in group], options=group[0][2], gains=gains,
+                                               output="dense")
+    rows = []
+    for (i, label, opts, rho), r in zip(group, outcomes):
+        if isinstance(r, SimulationDiverged):
+            rows.append((i, SensitivityRow(label, opts.method, None, None, None, None, None, diverged=str(r),
+                                           verdict=classify_failure(r, spectral_radius=rho),
+                                           delay_samples=opts.delay_samples)))
+            continue
+        s = r.summary()
+        rows.append((i, SensitivityRow(label, opts.method, s.max_abs_error_rad, s.rms_error_rad, s.max_abs_voltage_V,
+                                       s.saturated_fraction, alternating_component(r.V_samples),
+                                       verdict=classify_run(r, spectral_radius=rho), delay_samples=opts.delay_samples)))
+    return rows
+
+
+def _same_run(a, b) -> bool:
+    """Whether two cases' options differ in the duration only (one run gives both)."""
+    return dataclasses.replace(a, duration_s=b.duration_s) == b
 
 
 #: What a forked worker process of :func:`sensitivity_runs` runs with: (study, gains).
@@ -176,15 +189,14 @@ def _worker_init(study, gains) -> None:
     _WORKER_STATE = (study, gains)
 
 
-def _worker_run(task):
-    index, label, opts, rho = task
+def _worker_run(group):
     study, gains = _WORKER_STATE
-    return index, _run_case(study, label, opts, gains, rho)
+    return _run_group(study, group, gains)
 
 
-def _expected_cost(opts) -> float:
-    """Relative cost of a run, to start the slow ones first (friction makes the integrator stiff)."""
-    return opts.duration_s * (20.0 if opts.coulomb else 1.0)
+def _expected_cost(group) -> float:
+    """Relative cost of a group's run, to start the slow ones first (friction makes the integrator stiff)."""
+    return max(t[2].duration_s for t in group) * (20.0 if group[0][2].coulomb else 1.0)
 
 
 def sensitivity_runs(study, cases=None, *, duration: float | None = None, progress=None, gains=None,
@@ -207,7 +219,8 @@ def sensitivity_runs(study, cases=None, *, duration: float | None = None, progre
     processes : int or None
         Worker processes (forked, so the compiled kernels are not compiled again); 1
         (default) runs in this process, None uses every core. The rows are the same
-        either way, in the order of ``cases``.
+        either way, in the order of ``cases``. Cases that differ in the duration only
+        share one run (:meth:`dfl.study.Study.simulate_digital_horizons`).
 
     Returns
     -------
@@ -230,21 +243,30 @@ def sensitivity_runs(study, cases=None, *, duration: float | None = None, progre
         if drive_loop and not opts.has_mismatch:
             rho = _drive_loop_radius(study, opts, gains, radii)
         tasks.append((i, case.label, opts, rho))
+    groups: list = []
+    for task in tasks:
+        group = next((g for g in groups if _same_run(g[0][2], task[2])), None)
+        if group is None:
+            groups.append([task])
+        else:
+            group.append(task)
     rows: list = [None] * len(tasks)
     done = 0
-    if processes == 1 or len(tasks) < 2 or "fork" not in multiprocessing.get_all_start_methods():
-        for i, label, opts, rho in tasks:
-            rows[i] = _run_case(study, label, opts, gains, rho)
-            done += 1
+    if processes == 1 or len(groups) < 2 or "fork" not in multiprocessing.get_all_start_methods():
+        for group in groups:
+            for i, row in _run_group(study, group, gains):
+                rows[i] = row
+            done += len(group)
             if progress is not None:
                 progress(done / len(tasks))
         return tuple(rows)
-    order = sorted(tasks, key=lambda t: -_expected_cost(t[2]))
+    order = sorted(groups, key=lambda g: -_expected_cost(g))
     ctx = multiprocessing.get_context("fork")
-    with ctx.Pool(min(processes, len(tasks)), initializer=_worker_init, initargs=(study, gains)) as pool:
-        for i, row in pool.imap_unordered(_worker_run, order):
-            rows[i] = row
-            done += 1
+    with ctx.Pool(min(processes, len(groups)), initializer=_worker_init, initargs=(study, gains)) as pool:
+        for group_rows in pool.imap_unordered(_worker_run, order):
+            for i, row in group_rows:
+                rows[i] = row
+            done += len(group_rows)
             if progress is not None:
                 progress(done / len(tasks))
         # let the workers finish on their own (the with block's exit would terminate them)
