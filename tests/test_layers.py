@@ -35,6 +35,7 @@ FLOORS = {
 #: right-hand side and the sampled loop of dfl.simulate share helpers both ways.
 KNOWN_UP_IMPORTS = {("dfl.report.html", "dfl.sweep.report")}
 KNOWN_CYCLES = [
+    {"dfl.simulate.backend_compiled", "dfl.simulate.engine", "dfl.simulate.sampled"},
     {"dfl.report.captions", "dfl.report.html", "dfl.report.html_figures", "dfl.report.html_metadata",
      "dfl.report.inductance", "dfl.report.reproduce", "dfl.sweep.report"},
 ]

@@ -32,7 +32,9 @@ def test_every_module_compiling_against_the_kernels_drops_its_stale_cache(tmp_pa
     from dfl.sweep import batch
 
     digest = hashlib.sha256()
-    for source in (Path(kernels.__file__), *compiled.SOURCES):
+    assert kernels.SOURCES == (Path(kernels.__file__), Path(kernels.__file__).with_name("_dop853_tableau.py"),
+                               *compiled.SOURCES)
+    for source in kernels.SOURCES:
         digest.update(source.read_bytes())
     for module, fn, stem in ((electric, electric.digital_run_electric, "electric"),
                              (batch, batch.digital_batch, "batch")):

@@ -645,13 +645,11 @@ def continuous_run_electric(t_out, P, E, C, Tr, Kp, Kd, Vmax, sat_on, rtol, atol
 def _drop_stale_cache() -> None:
     """Delete this module's numba cache when the simulation kernels or the rigid-body kernels
     it compiles against changed (:func:`dfl._numba_cache.drop_stale_cache`)."""
-    from pathlib import Path
 
     from .._numba_cache import drop_stale_cache
-    from ..models import compiled
     from . import kernels as _kernels
 
-    drop_stale_cache(digital_run_electric, "electric", (Path(_kernels.__file__), *compiled.SOURCES))
+    drop_stale_cache(digital_run_electric, "electric", _kernels.SOURCES)
 
 
 _drop_stale_cache()

@@ -1366,17 +1366,27 @@ def integrate_held(t0, t1, dyn, it, IF):
 
 
 # --------------------------------------------------------------------------- cache consistency
-def _drop_stale_cache() -> None:
-    """Delete this module's numba cache when it, :mod:`dfl.models.compiled` (whose
-    rigid-body code the kernels inline) or the DOP853 tableau (compiled in as constants)
-    changed since it was written (:func:`dfl._numba_cache.drop_stale_cache`)."""
+def _sources() -> tuple:
     from pathlib import Path
 
-    from .._numba_cache import drop_stale_cache
     from ..models import compiled
     from . import _dop853_tableau
 
-    drop_stale_cache(digital_run, "kernels", (Path(__file__), Path(_dop853_tableau.__file__), *compiled.SOURCES))
+    return (Path(__file__), Path(_dop853_tableau.__file__), *compiled.SOURCES)
+
+
+#: The source files the compiled kernels depend on: this module, the DOP853 tableau (compiled
+#: in as constants) and the rigid-body code (:data:`dfl.models.compiled.SOURCES`). A change of
+#: any drops the numba cache of every module that compiles against the kernels.
+SOURCES = _sources()
+
+
+def _drop_stale_cache() -> None:
+    """Delete this module's numba cache when one of :data:`SOURCES` changed since it was
+    written (:func:`dfl._numba_cache.drop_stale_cache`)."""
+    from .._numba_cache import drop_stale_cache
+
+    drop_stale_cache(digital_run, "kernels", SOURCES)
 
 
 _drop_stale_cache()

@@ -585,13 +585,11 @@ def warm(ctx: SweepContext) -> int:
 def _drop_stale_cache() -> None:
     """Delete this module's numba cache when the simulation kernels or the rigid-body kernels
     it compiles against changed (:func:`dfl._numba_cache.drop_stale_cache`)."""
-    from pathlib import Path
 
     from .._numba_cache import drop_stale_cache
-    from ..models import compiled
     from ..simulate import kernels as _kernels
 
-    drop_stale_cache(digital_batch, "batch", (Path(_kernels.__file__), *compiled.SOURCES))
+    drop_stale_cache(digital_batch, "batch", _kernels.SOURCES)
 
 
 _drop_stale_cache()
