@@ -48,7 +48,17 @@ from ..control.laws import VELOCITY_ESTIMATES, DigitalComputedTorqueLaw, encoder
 from ..models.plant import Plant
 from . import bundles as _bundles
 from .results import SimulationResult
-from .runs import ContinuousRun, DigitalRun, diverged, post_process
+from .runs import (
+    DEFAULT_ATOL,
+    DEFAULT_Q_BOUND,
+    DEFAULT_QD_BOUND,
+    DEFAULT_RTOL,
+    ContinuousRun,
+    DigitalRun,
+    check_plant,
+    diverged,
+    post_process,
+)
 from .trajectories import Trajectory, check_limits
 
 __all__ = [
@@ -70,12 +80,6 @@ BACKENDS = ("compiled", "reference")
 OUTPUT_MODES = ("samples", "dense")
 #: Integrators of the compiled digital loop.
 INTEGRATORS = ("exponential", "dop853")
-#: Default integrator tolerances (per state component, as in scipy).
-DEFAULT_RTOL = 1e-10
-DEFAULT_ATOL = 1e-12
-#: Default divergence bounds: |q| [rad] and |qd| [rad/s].
-DEFAULT_Q_BOUND = 1e3
-DEFAULT_QD_BOUND = 1e4
 #: Motor parameters :func:`mismatched_plant` can scale.
 MOTOR_SCALE_KEYS = ("Jm", "bm", "kb", "km", "R", "r", "V_max", "coulomb_pos", "coulomb_neg")
 
@@ -191,12 +195,7 @@ def mismatched_plant(plant: Plant, *, mass_scale=1.0, payload_kg: float = 0.0, p
 
 
 # =========================================================================== validation
-def _check_plant(name, plant, n=None) -> Plant:
-    if not isinstance(plant, Plant):
-        raise ValueError(f"{name} must be a dfl Plant (e.g. dfl.puma560()), got {type(plant).__name__}")
-    if n is not None and plant.n != n:
-        raise ValueError(f"{name} has {plant.n} joints but the plant has {n}")
-    return plant
+_check_plant = check_plant
 
 
 def _check_common(plant, trajectory, duration, x0, rtol, atol, controller_plant, backend, progress,
@@ -229,7 +228,7 @@ def _check_common(plant, trajectory, duration, x0, rtol, atol, controller_plant,
 
 
 # =========================================================================== kernel bundles
-# the builders of dfl.simulate.bundles under the names sampled.py and the tests use
+# the builders of dfl.simulate.bundles and dfl.simulate.runs under the names the tests use
 _controller_bundle = _bundles.controller_model
 _plant_bundle = _bundles.plant_bundle
 _scratch = _bundles.scratch
@@ -238,10 +237,17 @@ _diverged = diverged
 
 
 def _backend(name: str):
-    """The backend module called ``name`` (one of :data:`BACKENDS`), imported on first use."""
+    """The backend module called ``name`` (one of :data:`BACKENDS`), imported on first use.
+
+    Each module is named by a literal, so the import graph (``tests/test_layers.py``) sees it.
+    """
     import importlib
 
-    return importlib.import_module(f".backend_{name}", __package__)
+    if name == "compiled":
+        return importlib.import_module(".backend_compiled", __package__)
+    if name == "reference":
+        return importlib.import_module(".backend_reference", __package__)
+    raise ValueError(f"backend must be one of {list(BACKENDS)}, got {name!r}")
 
 
 # =========================================================================== continuous

@@ -5,6 +5,10 @@ their arguments and describe the run (:class:`DigitalRun`, :class:`ContinuousRun
 backend (:mod:`dfl.simulate.backend_compiled`, :mod:`dfl.simulate.backend_reference`)
 simulates it, filling the records of :mod:`dfl.simulate.bundles`, and turns them into a
 :class:`~dfl.simulate.results.SimulationResult` with the builders here.
+
+The defaults every loop shares (integrator tolerances, divergence bounds) and the check of a
+plant argument live here too: the fronts (:mod:`dfl.simulate.engine`) and the loop of any
+sampled law (:mod:`dfl.simulate.sampled`) both use them.
 """
 
 from __future__ import annotations
@@ -26,7 +30,24 @@ if TYPE_CHECKING:   # the design layer imports dfl.simulate: names for the annot
     from ..design.discretize import DiscreteController
     from ..design.gains import OuterLoopGains
 
-__all__ = ["DigitalRun", "ContinuousRun", "digital_records", "digital_result", "post_process", "diverged"]
+__all__ = ["DigitalRun", "ContinuousRun", "digital_records", "digital_result", "post_process", "diverged",
+           "check_plant", "DEFAULT_RTOL", "DEFAULT_ATOL", "DEFAULT_Q_BOUND", "DEFAULT_QD_BOUND"]
+
+#: Default integrator tolerances (per state component, as in scipy).
+DEFAULT_RTOL = 1e-10
+DEFAULT_ATOL = 1e-12
+#: Default divergence bounds: |q| [rad] and |qd| [rad/s].
+DEFAULT_Q_BOUND = 1e3
+DEFAULT_QD_BOUND = 1e4
+
+
+def check_plant(name: str, plant, n: int | None = None) -> Plant:
+    """``plant`` if it is a :class:`~dfl.models.plant.Plant` (with ``n`` joints when given); else ValueError."""
+    if not isinstance(plant, Plant):
+        raise ValueError(f"{name} must be a dfl Plant (e.g. dfl.puma560()), got {type(plant).__name__}")
+    if n is not None and plant.n != n:
+        raise ValueError(f"{name} has {plant.n} joints but the plant has {n}")
+    return plant
 
 
 @dataclass(frozen=True, eq=False)

@@ -30,17 +30,8 @@ from ..models.plant import Plant
 from . import bundles as _b
 from . import electric as _el
 from . import kernels as _k
-from .engine import (
-    DEFAULT_ATOL,
-    DEFAULT_Q_BOUND,
-    DEFAULT_QD_BOUND,
-    DEFAULT_RTOL,
-    _check_plant,
-    _diverged,
-    _plant_bundle,
-    _scratch,
-)
 from .results import SimulationResult
+from .runs import DEFAULT_ATOL, DEFAULT_Q_BOUND, DEFAULT_QD_BOUND, DEFAULT_RTOL, check_plant, diverged
 from .trajectories import Trajectory, check_limits
 
 __all__ = ["simulate_sampled", "current_series"]
@@ -121,7 +112,7 @@ def simulate_sampled(plant: Plant, law, trajectory: Trajectory, duration: float,
     SimulationDiverged
         The state blew up; the partial result is attached.
     """
-    plant = _check_plant("plant", plant)
+    plant = check_plant("plant", plant)
     n = plant.n
     if not isinstance(trajectory, Trajectory):
         raise ValueError(f"trajectory must be a dfl.simulate.Trajectory, got {type(trajectory).__name__}")
@@ -179,7 +170,7 @@ def simulate_sampled(plant: Plant, law, trajectory: Trajectory, duration: float,
     state = law.new_state(x0, qddd_s[0])
     tau_c = Lc / np.asarray(m.R, dtype=float)      # compensation time constants, s
 
-    P = _plant_bundle(plant)
+    P = _b.plant_bundle(plant)
     if electric:
         E = _el.electric_bundle(m, np.diag(plant.D(x0[:n])))
         Wk = _el.electric_scratch(n)
@@ -191,7 +182,7 @@ def simulate_sampled(plant: Plant, law, trajectory: Trajectory, duration: float,
     info = np.zeros(4, dtype=np.int64)
     finfo = np.zeros(1)
     if not electric:
-        dyn = _b.Dynamics(P, np.zeros(n), _scratch(n))
+        dyn = _b.Dynamics(P, np.zeros(n), _b.scratch(n))
         it = _b.integrator(x, rtol, atol)._replace(step_proposals=hstate, counters=stats, failure=info,
                                                     failure_time=finfo)
         IF = _b.exponential_integrator(n)
@@ -267,7 +258,7 @@ def simulate_sampled(plant: Plant, law, trajectory: Trajectory, duration: float,
             if status != 0:
                 meta.update(n_rhs_evaluations=int(stats[0]), n_steps=int(stats[1]),
                             n_rejected_steps=int(stats[2]), wall_time_s=_time.perf_counter() - wall0)
-                raise _diverged("digital", status, float(finfo[0]), int(info[1]), x[:2 * n], n, qb, qdb,
+                raise diverged("digital", status, float(finfo[0]), int(info[1]), x[:2 * n], n, qb, qdb,
                                 build(o + 1, k + 1))
     o = K * Nd
     Tout[o] = T
@@ -327,7 +318,6 @@ def simulate_digital_electric(plant: Plant, controller, controller_plant: Plant,
     checked by :func:`dfl.simulate.simulate_digital`, which calls this with ``plant.motors.L > 0``.
     """
     from ..control.laws import DigitalComputedTorqueLaw
-    from .engine import _controller_bundle
 
     n = plant.n
     m = plant.motors
@@ -346,8 +336,8 @@ def simulate_digital_electric(plant: Plant, controller, controller_plant: Plant,
     V_hold = np.clip(V_hold, -Vmax, Vmax) if saturate else V_hold
     sat_hold = np.abs(V_hold) > Vmax
     i_init = m.current(V_hold, x0[n:])
-    P = _plant_bundle(plant)
-    C = _controller_bundle(controller_plant)
+    P = _b.plant_bundle(plant)
+    C = _b.controller_model(controller_plant)
     E = _el.electric_bundle(m, np.diag(plant.D(x0[:n])))
     Wk = _el.electric_scratch(n)
     x = np.concatenate([x0, i_init])
@@ -359,7 +349,7 @@ def simulate_digital_electric(plant: Plant, controller, controller_plant: Plant,
     qd0 = x0[n:].copy()
     Lb = max(d, 1)
     Vline, Sline, Iline = np.tile(V_hold, (Lb, 1)), np.tile(sat_hold, (Lb, 1)), np.full(Lb, -1, dtype=np.int64)
-    S = _scratch(n)
+    S = _b.scratch(n)
     Vh = V_hold.copy()
     hstate = np.zeros(2)
     stats = np.zeros(3, dtype=np.int64)
@@ -396,7 +386,7 @@ def simulate_digital_electric(plant: Plant, controller, controller_plant: Plant,
         o_done, k_done = int(info[3]), int(info[2]) + 1
         partial = _result(plant, trajectory, meta, method, Ts, d, t_samples, S_arr, Sats, Tout, Xout, Iout, QDD,
                           Vout, sat_out(o_done), o_done, k_done)
-        raise _diverged("digital", status, float(finfo[0]), int(info[1]), x[:2 * n], n, q_bound, qd_bound, partial)
+        raise diverged("digital", status, float(finfo[0]), int(info[1]), x[:2 * n], n, q_bound, qd_bound, partial)
     return _result(plant, trajectory, meta, method, Ts, d, t_samples, S_arr, Sats, Tout, Xout, Iout, QDD, Vout,
                    sat_out(n_out), n_out, K)
 
@@ -411,16 +401,15 @@ def simulate_continuous_electric(plant: Plant, gains, trajectory: Trajectory, t_
     ``plant.motors.L > 0``. The initial currents are the steady currents of the law's first
     voltage, ``(V(0) - kb qd_0 / r) / R``. The result carries ``metadata["current_A"]``.
     """
-    from .engine import _controller_bundle
 
     n = plant.n
     m = plant.motors
-    P = _plant_bundle(plant)
-    C = _controller_bundle(controller_plant)
+    P = _b.plant_bundle(plant)
+    C = _b.controller_model(controller_plant)
     Tr = trajectory.kernel_spec()
     E = _el.electric_bundle(m, np.diag(plant.D(np.asarray(x0)[:n])))
     Wk = _el.electric_scratch(n)
-    S = _scratch(n)
+    S = _b.scratch(n)
     Vmax = np.array(m.V_max, dtype=float)
     Kp = np.array(gains.Kp, dtype=float)
     Kd = np.array(gains.Kd, dtype=float)
@@ -468,6 +457,6 @@ def simulate_continuous_electric(plant: Plant, gains, trajectory: Trajectory, t_
                                 saturated=np.abs(Vco[:kk]) > Vmax[None, :], kind="continuous", metadata=mdk)
 
     if status != 0:
-        raise _diverged("continuous", status, float(finfo[0]), int(info[1]), x[:2 * n], n, q_bound, qd_bound,
+        raise diverged("continuous", status, float(finfo[0]), int(info[1]), x[:2 * n], n, q_bound, qd_bound,
                         build(int(info[3])))
     return build(k)
