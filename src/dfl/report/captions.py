@@ -14,6 +14,7 @@ import numpy as np
 
 from .claims import alternating_component
 from .figures import ROUND_OFF_RAD, coinciding_joints, describe_coinciding
+from .scenario import FIGURE_FILES
 
 __all__ = ["figure_captions", "inductance_caption"]
 
@@ -50,7 +51,7 @@ def figure_captions(study, design, runs, drive=(), figure_files=None) -> dict:
         The loop on the electrically driven arm at the hold pose.
     figure_files : dict, optional
         Figure file -> short description (default
-        :data:`dfl.report.reproduce.FIGURE_FILES`); a figure without a caption of
+        :data:`dfl.report.scenario.FIGURE_FILES`); a figure without a caption of
         its own here gets its description, so every listed figure has a caption.
 
     Returns
@@ -60,7 +61,7 @@ def figure_captions(study, design, runs, drive=(), figure_files=None) -> dict:
         ``figure_files``.
     """
     if figure_files is None:
-        from .reproduce import FIGURE_FILES as figure_files
+        figure_files = FIGURE_FILES
     cont, tustin, prewarp = runs["continuous"], runs["digital_tustin"], runs["digital_prewarp"]
     captions = {}
 

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .scenario import FIGURE_FILES
+
 __all__: list[str] = []
 
 #: The figures that show the key finding (the growing voltage chatter of the Tustin loop on the driven arm):
@@ -24,11 +26,7 @@ _FIGURE_SUFFIXES = (".png", ".svg")
 def _figures(summary: dict, directory: Path, prefix: str = "fig") -> list[dict]:
     captions = dict(summary.get("figures") or {})
     if not captions:   # a summary.json written before captions were stored: the short descriptions
-        try:
-            from .reproduce import FIGURE_FILES
-            captions = {k: f"{v[:1].upper()}{v[1:]}." for k, v in FIGURE_FILES.items()}
-        except ImportError:  # pragma: no cover
-            captions = {}
+        captions = {k: f"{v[:1].upper()}{v[1:]}." for k, v in FIGURE_FILES.items()}
     names = [n for n in captions if (directory / n).is_file()]
     names += sorted(p.name for p in directory.iterdir()
                     if p.suffix in _FIGURE_SUFFIXES and p.name.startswith(prefix) and p.name not in captions)

@@ -27,7 +27,7 @@ def report_metadata(study, design, runs, drive=(), *, figure_files=None, command
     runs : dict of SimulationResult
     drive : sequence of DriveLoopAnalysis
     figure_files : dict, optional
-        Figure file -> description (default :data:`dfl.report.reproduce.FIGURE_FILES`).
+        Figure file -> description (default :data:`dfl.report.scenario.FIGURE_FILES`).
     command : str, optional
         The command that produced the directory (default: this process's command line).
     sensitivity : dfl.report.sensitivity.SensitivityTable, optional

@@ -83,7 +83,7 @@ def inductance_study(study, *, duration: float | None = None, sweep=SWEEP_TIME_C
     from ..design.discretize import discretize_pd
     from ..design.drive_loop import spectral_radius_inductance
     from ..simulate.verdict import classify_run
-    from .reproduce import hold_pose
+    from .scenario import hold_pose
 
     sweep = tuple(float(s) for s in sweep)
     if not sweep or any(not (s > 0) for s in sweep):

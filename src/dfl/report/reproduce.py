@@ -33,6 +33,7 @@ from . import figures as simfig
 from .claims import evaluate_claims, format_report
 from .captions import inductance_caption
 from .html import REPORT_HTML, report_metadata, write_report_html
+from .scenario import FIGURE_FILES, hold_pose  # defined there (the captions and the page use them too)
 
 __all__ = ["RUN_NAMES", "PAPER_RUN_NAMES", "LONG_RUN_NAMES", "LONG_DURATION_S", "FIGURE_FILES", "ReproduceResult",
            "reproduce", "run_paper_scenario", "check_horizons", "hold_pose", "write_run",
@@ -46,22 +47,6 @@ LONG_RUN_NAMES = ("continuous_long", "digital_tustin_long", "digital_prewarp_lon
 RUN_NAMES = PAPER_RUN_NAMES + LONG_RUN_NAMES
 #: Default long horizon, s: five times the paper's 2 s.
 LONG_DURATION_S = 10.0
-
-#: Figure files written by :func:`reproduce`, with what each shows.
-FIGURE_FILES = {
-    "fig03_desired_trajectory.png": "desired trajectory (position, velocity, acceleration)",
-    "fig04_tracking_error_continuous.png": "tracking error, continuous loop",
-    "fig05_output_continuous.png": "joint angles vs desired, continuous loop",
-    "fig06_closed_loop_bode.png": "closed-loop Bode diagram with the bandwidth",
-    "fig07_output_digital.png": "joint angles vs desired, digital loop (Tustin)",
-    "fig08_tracking_error_digital.png": "tracking error, digital loop (Tustin)",
-    "fig09_motor_voltages.png": "motor voltages, digital loop (Tustin)",
-    "fig10_load_torques.png": "load torques, digital loop (Tustin)",
-    "fig11_tracking_error_prewarp.png": "tracking error, digital loop (prewarped Tustin)",
-    "fig13_z_plane.png": "z-plane: closed-loop poles, zeros and hidden modes; poles on the electrically driven arm",
-    "fig14_long_horizon.png": "motor voltages and tracking errors of both digital runs over the long horizon",
-    "fig15_inductance.png": "armature inductance: drive-loop spectral radius and error against L/R",  # issue 12
-}
 
 
 @dataclass(frozen=True)
@@ -104,14 +89,6 @@ class ReproduceResult:
         """The content of ``summary.json``."""
         return _summary_dict(self.design, self.runs, self.claims, self.timings_s, self.drive, self.sensitivity,
                              self.verdicts)
-
-
-def hold_pose(study, duration: float | None = None) -> np.ndarray:
-    """The desired pose at the end of the study's run (where the arm holds), rad, shape (n,)."""
-    if duration is None:
-        duration = study.simulation_options().duration_s
-    q_d, _, _ = study.trajectory().evaluate(np.array([float(duration)]))
-    return q_d[0]
 
 
 def run_verdict(result, plant, *, controller=None, trajectory=None, velocity: str = "sampled",
