@@ -276,7 +276,7 @@ def compare_context(data: dict, directory) -> dict:
 
 
 # ----------------------------------------------------------------------------- dfl sweep
-#: Titles of the sweep's figures (their captions are :data:`dfl.sweep.report.FIGURE_CAPTIONS`).
+#: Titles of the sweep's figures (their captions are :data:`dfl.report.sweep_text.FIGURE_CAPTIONS`).
 _SWEEP_TITLES = {"fig_error_distribution.png": "Tracking error per grid point",
                  "fig_sampling_map.png": "Sampling map"}
 
@@ -294,12 +294,12 @@ def is_sweep_summary(summary: dict) -> bool:
 def sweep_context(summary: dict, directory) -> dict:
     """The sweep page's context, from a sweep's ``summary.json`` and the figures of ``directory``.
 
-    The table rows and the findings are :func:`dfl.sweep.report.grid_rows`,
-    :func:`~dfl.sweep.report.spec_findings` and :func:`~dfl.sweep.report.cross_check_sentences`:
+    The table rows and the findings are :func:`dfl.report.sweep_text.grid_rows`,
+    :func:`~dfl.report.sweep_text.spec_findings` and :func:`~dfl.report.sweep_text.cross_check_sentences`:
     the same text as ``report.md``.
     """
-    from ..sweep.report import FIGURE_CAPTIONS, VERDICT_NOTE, cross_check_sentences, grid_rows, spec_findings
     from ..study.sweep_check import shown
+    from .sweep_text import FIGURE_CAPTIONS, VERDICT_NOTE, cross_check_sentences, grid_rows, spec_findings
 
     directory = Path(directory)
     rows = grid_rows(summary)

@@ -7,7 +7,10 @@ quantiles of the maximum error, and the drive-loop analysis's spectral radius ne
 to the verdicts of the simulations (the cross-check: radius < 1 with converged
 runs, > 1 with growing or saturating ones).
 
-Figures are built with :class:`matplotlib.figure.Figure` (no pyplot, nothing shown).
+Figures are built with :class:`matplotlib.figure.Figure` (no pyplot, nothing shown). The
+table's cells and the sentences (:func:`grid_rows`, :func:`spec_findings`,
+:func:`cross_check_sentences`, :data:`VERDICT_NOTE`, :data:`FIGURE_CAPTIONS`) are
+:mod:`dfl.report.sweep_text`'s, shared with the page, and importable from here.
 """
 
 from __future__ import annotations
@@ -18,6 +21,16 @@ from pathlib import Path
 
 import numpy as np
 
+from ..report.sweep_text import (  # noqa: F401 (label, _pct: importable from here as before)
+    FIGURE_CAPTIONS,
+    VERDICT_NOTE,
+    _pct,
+    cross_check_sentences,
+    grid_rows,
+    label,
+    spec_findings,
+)
+from ..report.sweep_text import label as _label
 from .plan import SweepPlan
 from .spec import shown
 
@@ -110,10 +123,6 @@ def summarize(runs_path, plan: SweepPlan, source: str = "") -> dict:
 
 
 # --------------------------------------------------------------------------- figures
-def _label(values: dict) -> str:
-    return ", ".join(f"{k.rsplit('.', 1)[-1]}={shown(v)}" for k, v in values.items()) or "all runs"
-
-
 def plot_error_distribution(runs_path, plan: SweepPlan, summary: dict):
     """Box plot of the maximum tracking error per grid point (ok runs), with the specification."""
     import pandas as pd
@@ -193,94 +202,6 @@ def plot_sampling_map(summary: dict, ts_key: str = "design.Ts_s", method_key: st
 
 
 # --------------------------------------------------------------------------- report
-def _pct(x) -> str:
-    return "n/a" if x is None else f"{100 * x:.1f} %"
-
-
-#: What each figure of a sweep shows and what to see in it (``summary.json["figures"]``, the page's captions).
-FIGURE_CAPTIONS = {
-    "fig_error_distribution.png": "Maximum tracking error over the joints and the run, one box per grid point (ok "
-                                  "runs; box: quartiles, whiskers 1.5 IQR, dots beyond), with the specification as "
-                                  "the dashed red line and the fraction meeting it in each label. What to see: which "
-                                  "grid points lie left of the line in (nearly) all their runs.",
-    "fig_sampling_map.png": "Drive-loop spectral radius max |z| against the sampling period (lines, one marker shape "
-                            "per discretization method, one panel per delay), coloured by the majority verdict of "
-                            "the simulations. What to see: where the lines cross the dashed unit circle, and whether "
-                            "the colours change there too (green/blue below 1, orange/red above).",
-}
-
-
-def label(values: dict) -> str:
-    """A grid point's name: ``method=tustin, delay_samples=0`` (``all runs`` without a grid)."""
-    return _label(values)
-
-
-def grid_rows(summary: dict) -> list[dict]:
-    """The per-grid-point table as text cells, for ``report.md`` and ``report.html`` alike.
-
-    Each row: ``grid_point``, ``label``, ``runs``, ``status`` (ok / diverged / error), ``status_counts``,
-    ``verdicts`` (text), ``verdict_counts`` (the nonzero ones), ``rho``, ``within``, ``meets``, ``ci``
-    (the 95 % Wilson interval, text) and ``q05``, ``q50``, ``q95``, ``qmax`` (max |e|, mrad, text).
-    """
-    rows = []
-    for p in summary["grid_points"]:
-        s = p["status_counts"]
-        q = p["max_abs_error_rad_quantiles"]
-        ci = p["fraction_meeting_spec_95ci"]
-        counts = {k: v for k, v in p["verdict_counts"].items() if v}
-        rows.append({
-            "grid_point": p["grid_point"], "label": _label(p["values"]), "runs": p["runs"],
-            "status": f"{s['ok']} / {s['diverged']} / {s['error']}", "status_counts": dict(s),
-            "verdicts": ", ".join(f"{k} {v}" for k, v in counts.items()) or "-", "verdict_counts": counts,
-            "rho": "n/a" if p["spectral_radius"] is None else f"{p['spectral_radius']:.4f}",
-            "within": _pct(p["fraction_within_spec"]), "meets": _pct(p["fraction_meeting_spec"]),
-            "ci": f"{100 * ci[0]:.1f}-{100 * ci[1]:.1f} %" if ci and ci[0] is not None else "",
-            **{k: (f"{q[name] * 1e3:.3g}" if q else "n/a")
-               for k, name in (("q05", "0.05"), ("q50", "0.5"), ("q95", "0.95"), ("qmax", "max"))}})
-    return rows
-
-
-def spec_findings(summary: dict) -> tuple[str, str]:
-    """Which designs keep the specification with probability >= 95 %, and the others (one sentence each;
-    the second is empty when every grid point keeps it)."""
-    spec_mrad = summary["spec_max_abs_error_rad"] * 1e3
-    ranked = sorted(summary["grid_points"], key=lambda p: -(p["fraction_meeting_spec"] or 0.0))
-    keep = [p for p in ranked if (p["fraction_meeting_spec"] or 0.0) >= 0.95]
-    if keep:
-        first = (f"With probability >= 95 % ({spec_mrad:g} mrad and a stable verdict): "
-                 + "; ".join(f"{_label(p['values'])} ({_pct(p['fraction_meeting_spec'])})" for p in keep) + ".")
-    else:
-        first = "No grid point meets the specification in at least 95 % of its runs."
-    rest = [p for p in ranked if p not in keep]
-    second = ("The others: " + "; ".join(
-        f"{_label(p['values'])} ({_pct(p['fraction_meeting_spec'])} meet; "
-        f"{_pct(p['fraction_within_spec'])} within {spec_mrad:g} mrad"
-        + (f", verdicts mostly {p['majority_time_series_verdict']}" if p['majority_time_series_verdict'] else "")
-        + ")" for p in rest) + ".") if rest else ""
-    return first, second
-
-
-def cross_check_sentences(summary: dict) -> tuple[str, str]:
-    """The cross-check of the verdicts against the drive-loop analysis: the agreement (one sentence) and the
-    disagreeing grid points (empty when none)."""
-    cc = summary["drive_loop_cross_check"]
-    agree = (f"For {cc['grid_points_agreeing']} of {cc['grid_points_checked']} grid points the simulations' "
-             f"majority verdict (from the time series alone) agrees with the drive-loop analysis at the hold pose "
-             f"({cc['rule']}).")
-    disagree = ("Disagreeing: " + "; ".join(
-        f"{_label(d['values'])} (max |z| = {d['spectral_radius']:.4f}, simulated "
-        f"{d['majority_time_series_verdict']})" for d in cc["disagreeing"])
-        + ". Within about 0.5 % of the unit circle the growth or decay over one final second is too small "
-          "for the time series to tell.") if cc["disagreeing"] else ""
-    return agree, disagree
-
-
-#: What the ``verdict`` column is, next to the simulation's own ``time_series_verdict``.
-VERDICT_NOTE = ("The `verdict` column already takes the spectral radius into account (an unstable loop is "
-                "`growing` even when a short run does not show it yet); `time_series_verdict` is the simulation's "
-                "own.")
-
-
 def report_markdown(summary: dict, plan: SweepPlan, figures: list[str], run_info: dict) -> str:
     spec_mrad = plan.spec_rad * 1e3
     lines = [f"# Sweep report: {summary['study']}", "",
