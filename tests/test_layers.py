@@ -2,8 +2,9 @@
 
 Every module of ``src/dfl`` is parsed with :mod:`ast` (nothing is imported); its imports of
 ``dfl`` modules, at module level or inside functions alike (a lazy import is still an
-import), make the graph. Imports under ``if TYPE_CHECKING:`` are left out: they never run
-and only name types for annotations.
+import), make the graph, and so does ``importlib.import_module("...")`` with a literal
+module name (``dfl.simulate.engine`` loads its backends so). Imports under ``if
+TYPE_CHECKING:`` are left out: they never run and only name types for annotations.
 """
 
 from __future__ import annotations
@@ -29,17 +30,6 @@ FLOORS = {
     "dfl.cli": 7, "dfl.__main__": 7,
 }
 
-#: Known exceptions, left for a later change (not this one's files): the report page renders a
-#: sweep's summary with the sweep's own sentences (report.html -> sweep.report, which writes its
-#: page with report.html), and the report modules call each other inside functions; the ODE
-#: right-hand side and the sampled loop of dfl.simulate share helpers both ways.
-KNOWN_UP_IMPORTS = {("dfl.report.html", "dfl.sweep.report")}
-KNOWN_CYCLES = [
-    {"dfl.simulate.engine", "dfl.simulate.sampled"},
-    {"dfl.report.captions", "dfl.report.html", "dfl.report.html_figures", "dfl.report.html_metadata",
-     "dfl.report.inductance", "dfl.report.reproduce", "dfl.sweep.report"},
-]
-
 
 def _module_name(path: Path) -> str:
     parts = list(path.relative_to(SRC.parent).with_suffix("").parts)
@@ -55,10 +45,44 @@ def _is_type_checking(node: ast.If) -> bool:
         isinstance(t, ast.Attribute) and t.attr == "TYPE_CHECKING")
 
 
+#: The one module whose ``import_module`` takes its name from a variable: the lazy package
+#: attributes (``dfl._lazy``), whose tables name submodules of the package that holds them.
+DYNAMIC_IMPORTERS = {"dfl._lazy"}
+
+
+def _package(name: str, path: Path) -> str:
+    return name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+
+
+def _resolve(package: str, module: str, level: int) -> str:
+    """The absolute name of ``from <level dots><module> import ...`` in ``package``."""
+    if not level:
+        return module
+    base = package.split(".")[:len(package.split(".")) - level + 1]
+    return ".".join(base + ([module] if module else []))
+
+
+def _import_module_calls(tree: ast.AST) -> list[ast.Call]:
+    """The calls ``importlib.import_module(...)`` and ``import_module(...)`` in ``tree``."""
+    return [node for node in ast.walk(tree) if isinstance(node, ast.Call) and (
+        (isinstance(node.func, ast.Attribute) and node.func.attr == "import_module")
+        or (isinstance(node.func, ast.Name) and node.func.id == "import_module"))]
+
+
+def _literal_import(call: ast.Call, package: str) -> str | None:
+    """The module a call ``import_module("name")`` / ``import_module(".name", __package__)`` loads,
+    None unless the name is a literal string (a relative one resolves against ``package``)."""
+    if not call.args or not (isinstance(call.args[0], ast.Constant) and isinstance(call.args[0].value, str)):
+        return None
+    target = call.args[0].value
+    level = len(target) - len(target.lstrip("."))
+    return _resolve(package, target[level:], level)
+
+
 def _imports(name: str, path: Path) -> set[str]:
     """The dfl modules ``name`` imports (``from .x import y`` counts as ``.x.y`` when that is a module)."""
     tree = ast.parse(path.read_text())
-    package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+    package = _package(name, path)
     skipped = {id(x) for node in ast.walk(tree) if isinstance(node, ast.If) and _is_type_checking(node)
                for sub in node.body for x in ast.walk(sub)}
     out = set()
@@ -68,13 +92,12 @@ def _imports(name: str, path: Path) -> set[str]:
         if isinstance(node, ast.Import):
             out.update(a.name for a in node.names if a.name.split(".")[0] == "dfl")
         elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")[:len(package.split(".")) - node.level + 1]
-                module = ".".join(base + ([node.module] if node.module else []))
-            else:
-                module = node.module or ""
+            module = _resolve(package, node.module or "", node.level)
             if module.split(".")[0] == "dfl":
                 out.update(f"{module}.{a.name}" if f"{module}.{a.name}" in MODULES else module for a in node.names)
+    for call in _import_module_calls(tree):
+        if id(call) not in skipped and (module := _literal_import(call, package)) is not None:
+            out.add(module)
     return {m for m in out if m != name and m in MODULES}
 
 
@@ -127,7 +150,21 @@ def test_the_graph_is_read():
     assert "dfl.study.load" in GRAPH["dfl.sweep.spec"]
     assert {"dfl.study", "dfl.report.reproduce"} <= GRAPH["dfl.cli"]
     assert "dfl.models.arm" not in GRAPH["dfl.study.build"]   # only under TYPE_CHECKING there
+    # the backends, loaded by importlib.import_module(".backend_<name>", __package__)
+    assert {"dfl.simulate.backend_compiled", "dfl.simulate.backend_reference"} <= GRAPH["dfl.simulate.engine"]
+    calls = _import_module_calls(ast.parse(
+        "import importlib\nfrom importlib import import_module\n"
+        "importlib.import_module('.b', __package__); import_module('dfl.c.d'); importlib.import_module(name)"))
+    assert [_literal_import(c, "dfl.a") for c in calls] == ["dfl.a.b", "dfl.c.d", None]
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [{"a", "b", "c"}]
+
+
+def test_every_dynamic_import_names_its_module():
+    # an import_module whose name the graph cannot read would hide an edge
+    hidden = {name for name, path in MODULES.items() if name not in DYNAMIC_IMPORTERS
+              for call in _import_module_calls(ast.parse(path.read_text()))
+              if _literal_import(call, _package(name, path)) is None}
+    assert hidden == set()
 
 
 def test_every_module_has_a_floor():
@@ -137,7 +174,7 @@ def test_every_module_has_a_floor():
 
 def test_no_import_up_the_floors():
     up = {(a, b) for a, deps in GRAPH.items() for b in deps if _floor(b) > _floor(a)}
-    assert up <= KNOWN_UP_IMPORTS, sorted(up - KNOWN_UP_IMPORTS)
+    assert up == set(), sorted(up)
 
 
 def test_the_model_layer_does_not_import_the_study():
@@ -145,7 +182,19 @@ def test_the_model_layer_does_not_import_the_study():
                 if m.startswith("dfl.study")}
 
 
-def test_no_import_circles_but_the_known_ones():
-    cycles = _cycles(GRAPH)
-    assert [c for c in cycles if c not in KNOWN_CYCLES] == []
-    assert all(any(k <= c for c in cycles) for k in KNOWN_CYCLES), "a known circle is gone: remove it from the list"
+def test_no_import_circles():
+    assert _cycles(GRAPH) == []
+
+
+def test_the_moved_names_are_importable_where_they_were():
+    # helpers moved down a floor to break the circles; the old modules re-export the same objects
+    from dfl.report import reproduce, scenario, sweep_text
+    from dfl.simulate import engine, runs
+    from dfl.sweep import report
+
+    assert reproduce.FIGURE_FILES is scenario.FIGURE_FILES and reproduce.hold_pose is scenario.hold_pose
+    for name in ("FIGURE_CAPTIONS", "VERDICT_NOTE", "label", "grid_rows", "spec_findings", "cross_check_sentences"):
+        assert getattr(report, name) is getattr(sweep_text, name), name
+    for name in ("DEFAULT_RTOL", "DEFAULT_ATOL", "DEFAULT_Q_BOUND", "DEFAULT_QD_BOUND"):
+        assert getattr(engine, name) is getattr(runs, name), name
+    assert engine._check_plant is runs.check_plant
