@@ -45,6 +45,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..simulate.results import alternating_component
+from .scenario import hold_pose
 
 if TYPE_CHECKING:
     from ..simulate.verdict import RunVerdict
@@ -132,11 +133,6 @@ def default_cases(n: int, counts: float = DEFAULT_ENCODER_COUNTS) -> tuple:
         SensitivityCase("backward difference, all of the above", {"method": "backward", **everything}),
         SensitivityCase("filtered PD (Tustin), all of the above", {"method": "filtered_tustin", **everything}),
     )
-
-
-def _hold_pose(study, duration: float) -> np.ndarray:
-    q_d, _, _ = study.trajectory().evaluate(np.array([float(duration)]))
-    return q_d[0]
 
 
 def _options(study, base, changes: dict):
@@ -282,7 +278,7 @@ def _drive_loop_radius(study, opts, gains, cache: dict) -> float:
            opts.velocity, opts.duration_s)
     if key not in cache:
         from ..design.drive_loop import analyze_drive_loop
-        a = analyze_drive_loop(opts.controller(gains), study.plant(), _hold_pose(study, opts.duration_s),
+        a = analyze_drive_loop(opts.controller(gains), study.plant(), hold_pose(study, opts.duration_s),
                                delay_samples=opts.delay_samples, velocity=opts.velocity)
         cache[key] = float(a.max_pole_magnitude)
     return cache[key]
