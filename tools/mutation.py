@@ -57,7 +57,11 @@ TESTS = {
     "src/dfl/models/motors.py": ["tests/models/test_motors.py", "tests/models/test_plant.py"],
     "src/dfl/models/plant.py": ["tests/models/test_plant.py"],
     "src/dfl/models/arm.py": ["tests/models/test_arm.py", "tests/models/test_planar2.py", "tests/models/test_urdf.py"],
-    "src/dfl/study.py": ["tests/test_study.py", "tests/test_study_validation.py"],
+    # the study validation: its mirrored tests (tests/study, the fastest to fail), the value checks, the whole
+    # files, the command line's bad inputs and the [sweep] validation
+    **{f"src/dfl/study/{m}.py": ["tests/study", "tests/test_study_validation.py", "tests/test_bad_inputs.py",
+                                 "tests/test_study.py", "tests/sweep/test_sweep_spec.py"]
+       for m in ("schema", "fields", "checks", "errors", "build", "sweep_schema", "sweep_check")},
 }
 
 #: ``--all``: (label, module, function regex or None).
@@ -72,8 +76,17 @@ TARGETS = [
     ("models/motors", "src/dfl/models/motors.py", None),
     ("models/plant", "src/dfl/models/plant.py", None),
     ("models/arm", "src/dfl/models/arm.py", None),
-    ("study validation", "src/dfl/study.py",
-     r"^(_per_joint|_scalar|_check_method|_all_numbers|_finite|Study\._check_\w+|Study\._count_joints)$"),
+    ("study/schema", "src/dfl/study/schema.py", None),
+    ("study/fields", "src/dfl/study/fields.py", None),
+    ("study/checks", "src/dfl/study/checks.py", None),
+    ("study/errors", "src/dfl/study/errors.py", None),
+    # build.py's checks: the robot's resolution, the joint count, the rules across sections, the
+    # trajectory's limits and the translation of the library's errors (not the builders)
+    ("study/build (checks)", "src/dfl/study/build.py",
+     r"^Study\.(__init__|_resolve_robot|_count_joints|arm|motors_section|trajectory_section|simulation_method"
+     r"|_check_\w+|_build_trajectory|check)(\.within)?$"),
+    ("study/sweep_schema", "src/dfl/study/sweep_schema.py", None),
+    ("study/sweep_check", "src/dfl/study/sweep_check.py", None),
 ]
 
 _CMP_SWAP = {ast.Lt: ast.LtE, ast.LtE: ast.Lt, ast.Gt: ast.GtE, ast.GtE: ast.Gt, ast.Eq: ast.NotEq,
