@@ -11,6 +11,7 @@ the field or section that raised it; :func:`_translate` prefixes pydantic's loca
 from __future__ import annotations
 
 import difflib
+import typing
 from typing import Any
 
 from pydantic import BaseModel, ValidationError
@@ -81,7 +82,11 @@ def _model_in(ann) -> type[BaseModel] | None:
 
 def _fields_at(schema: type[BaseModel], loc) -> list[str]:
     model: Any = schema
+    table = False  # the previous part is a table of sections (``dict[str, Model]``): this part is one of its keys
     for part in loc[:-1]:
+        if table:
+            table = False
+            continue
         if isinstance(part, int) or _is_tag(part):
             continue
         field = getattr(model, "model_fields", {}).get(part)
@@ -90,6 +95,7 @@ def _fields_at(schema: type[BaseModel], loc) -> list[str]:
         model = _model_in(field.annotation)
         if model is None:
             return []
+        table = typing.get_origin(field.annotation) is dict
     return list(getattr(model, "model_fields", {}))
 
 

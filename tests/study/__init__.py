@@ -1,0 +1,1 @@
+"""Tests of the study validation, one file per module of ``dfl.study`` (mirrored)."""
