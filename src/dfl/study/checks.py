@@ -18,10 +18,10 @@ from .errors import StudyError
 __all__: list[str] = []
 
 
-def _per_joint(path: str, value, n: int, *, lower=None, strict=True, upper=None, unit="") -> np.ndarray:
+def _per_joint(path: str, value, n: int, *, lower=None, strict=True, upper=None, unit="", each="joint") -> np.ndarray:
     if isinstance(value, list):
         if len(value) != n:
-            raise StudyError(path, f"must be one number or a list of {n} numbers (one per joint), "
+            raise StudyError(path, f"must be one number or a list of {n} numbers (one per {each}), "
                                    f"got a list of {len(value)}")
         items = list(value)
     else:

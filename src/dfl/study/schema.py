@@ -399,7 +399,8 @@ class TrajectorySection(_Section):
             assert self.points_rad is not None and self.durations_s is not None
             if len(self.points_rad) < 2:
                 raise StudyError("points_rad", f"needs at least 2 points, got {len(self.points_rad)}")
-            _per_joint("durations_s", self.durations_s, len(self.points_rad) - 1, lower=0.0, unit="s")
+            _per_joint("durations_s", self.durations_s, len(self.points_rad) - 1, lower=0.0, unit="s",
+                       each="move between two points")
         if self.kind == "csv" and self.csv is None:
             raise StudyError("csv", "required for kind = 'csv' (a path relative to the study file)")
         return self
