@@ -113,11 +113,14 @@ def resolve_key(key: str, where: str) -> SweepKey:
         ann = fields[part].annotation
         sub = _model_of(ann)
         last = k == len(parts) - 1
-        if sub is not None and typing.get_origin(ann) is not list and not last:
+        # a list of tables ([[robot.dh]], also when optional) is not a section to go into
+        rows = any(typing.get_origin(a) is list for a in (ann, *typing.get_args(ann)))
+        if sub is not None and not rows and not last:
             model = sub
             continue
         if not last:
-            raise StudyError(where, f"{key!r}: {'.'.join(parts[:k + 1])} is a value, not a section")
+            what = "a table list" if sub is not None else "a value"
+            raise StudyError(where, f"{key!r}: {'.'.join(parts[:k + 1])} is {what}, not a section")
         if sub is not None:
             raise StudyError(where, f"{key!r} is a section or a table list, not a value; sweep one of its keys "
                                     f"({', '.join(sub.model_fields)})")
