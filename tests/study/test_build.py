@@ -202,3 +202,19 @@ def test_check_reports_the_plant_errors_under_simulation(tmp_path):
     e = _error(tmp_path, changed(simulation={"mismatch": {"payload_kg": 1e30}}))
     assert e.path == "simulation" and str(e).startswith("simulation: base (payload 1e+30 kg): the inertia matrix")
     assert math.isfinite(_load(tmp_path, changed(simulation={"mismatch": {"payload_kg": 1.0}})).n)
+
+
+def test_example_robot_data_path_without_the_package(tmp_path, monkeypatch):
+    from importlib import metadata
+
+    real = metadata.distribution
+
+    def distribution(name):
+        if name == "example-robot-data":
+            raise metadata.PackageNotFoundError(name)
+        return real(name)
+    monkeypatch.setattr(metadata, "distribution", distribution)
+    d = base()
+    d["robot"] = {"urdf": "example-robot-data:ur_description/urdf/ur5_robot.urdf"}
+    assert str(_error(tmp_path, d, check=False)) == (
+        "robot.urdf: the built-in arms need the package example-robot-data (pip install example-robot-data)")

@@ -274,3 +274,10 @@ def test_distribution_bounds_low_side_and_at_grid_points():
                            "random": {"design.prewarp_rad_s": {"uniform": [10.0, 200.0]}}}, study=SHORT) == (
         'sweep.random."design.prewarp_rad_s".uniform: design.prewarp_rad_s = 200 (uniform high): '
         + _PREWARP.format(limit="157.08", Ts="0.02", w="200", p="4"))
+
+
+def test_a_drawn_value_of_a_key_checked_whole_is_built():
+    # the automatic period with 400 rad/s: only the built simulation options refuse the prewarp method
+    assert _error(_check, {"random": {"simulation.method": {"choice": ["tustin", "prewarp"]}}}, study=AUTO).startswith(
+        'sweep.random."simulation.method".choice[1]: simulation.method = prewarp (choice choice[1]): '
+        'design.prewarp_rad_s: prewarp_rad_s * Ts_s must be < pi')
