@@ -130,6 +130,9 @@ def test_unknown_key_in_a_dh_row_lists_the_row_keys():
     assert message(d) == "robot.dh[0].M: unknown key 'M'; did you mean 'm'? Allowed keys: a, d, alpha, offset, m, " \
                          "com, I"
     del d["robot"]["dh"][0]["M"]
+    d["robot"]["dh"][0]["I"] = "x"   # two list branches (3 moments, 3x3 tensor): the word once
+    assert message(d) == "robot.dh[0].I: must be a list, got 'x'"
+    d["robot"]["dh"][0]["I"] = [1.0, 1.0, 1.0]
     del d["robot"]["dh"][1]["a"]
     assert message(d) == "robot.dh[1].a: required key is missing"
 
