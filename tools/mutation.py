@@ -96,7 +96,6 @@ TESTS = {
     "src/dfl/models/arm.py": ["tests/models/test_arm.py", "tests/models/test_planar2.py", "tests/models/test_urdf.py"],
     "src/dfl/models/urdf.py": ["tests/models/test_urdf.py", "tests/models/test_urdf_real_arms.py"],
     "src/dfl/models/builtin.py": ["tests/models/test_urdf_real_arms.py", "tests/models/test_arm.py"],
-    "src/dfl/study.py": ["tests/test_study.py", "tests/test_study_validation.py"],
     "src/dfl/report/tables.py": ["tests/report/test_tables.py"],
     "src/dfl/report/claims.py": ["tests/report/test_claims.py"],
     "src/dfl/report/captions.py": ["tests/report/test_captions.py"],
@@ -106,6 +105,11 @@ TESTS = {
     "src/dfl/report/inductance.py": ["tests/report/test_inductance_report.py", "-k", "built"],
     # a hand-written page, not a reproduce run (needs Chromium: without one the check is skipped)
     "src/dfl/report/browser.py": ["tests/report/test_browser.py"],
+    # the study validation: its mirrored tests (tests/study, the fastest to fail), the value checks, the whole
+    # files, the command line's bad inputs and the [sweep] validation
+    **{f"src/dfl/study/{m}.py": ["tests/study", "tests/test_study_validation.py", "tests/test_bad_inputs.py",
+                                 "tests/test_study.py", "tests/sweep/test_sweep_spec.py"]
+       for m in ("schema", "fields", "checks", "errors", "build", "sweep_schema", "sweep_check")},
 }
 
 #: ``--all``: (label, module, function regex or None).
@@ -129,8 +133,6 @@ TARGETS = [
     ("models/arm", "src/dfl/models/arm.py", None),
     ("models/urdf", "src/dfl/models/urdf.py", None),
     ("models/builtin", "src/dfl/models/builtin.py", None),
-    ("study validation", "src/dfl/study.py",
-     r"^(_per_joint|_scalar|_check_method|_all_numbers|_finite|Study\._check_\w+|Study\._count_joints)$"),
     ("report/tables", "src/dfl/report/tables.py", None),
     ("report/claims", "src/dfl/report/claims.py", None),
     ("report/captions", "src/dfl/report/captions.py", None),
@@ -139,6 +141,17 @@ TARGETS = [
      r"|SensitivityTable\.(cell|to_list))$"),
     ("report/inductance text", "src/dfl/report/inductance.py", r"^(inductance_section|insert_section)$"),
     ("report/browser", "src/dfl/report/browser.py", None),
+    ("study/schema", "src/dfl/study/schema.py", None),
+    ("study/fields", "src/dfl/study/fields.py", None),
+    ("study/checks", "src/dfl/study/checks.py", None),
+    ("study/errors", "src/dfl/study/errors.py", None),
+    # build.py's checks: the robot's resolution, the joint count, the rules across sections, the
+    # trajectory's limits and the translation of the library's errors (not the builders)
+    ("study/build (checks)", "src/dfl/study/build.py",
+     r"^Study\.(__init__|_resolve_robot|_count_joints|arm|motors_section|trajectory_section|simulation_method"
+     r"|_check_\w+|_build_trajectory|check)(\.within)?$"),
+    ("study/sweep_schema", "src/dfl/study/sweep_schema.py", None),
+    ("study/sweep_check", "src/dfl/study/sweep_check.py", None),
 ]
 
 _CMP_SWAP = {ast.Lt: ast.LtE, ast.LtE: ast.Lt, ast.Gt: ast.GtE, ast.GtE: ast.Gt, ast.Eq: ast.NotEq,
