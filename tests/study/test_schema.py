@@ -82,9 +82,10 @@ BOUNDS = [
     ("motors", "encoder_counts", {}, ">", "", True),
     ("motors", "L", {}, ">=", "H", True),
     ("motors", "I_max", {}, ">", "A", True),
-    ("design", "q1", _GAINS["q1"], ">", "1/rad^2", False),
-    ("design", "rho", _GAINS["rho"], ">", "", False),
-    ("design", "q2", _GAINS["q2"], ">=", "", False),
+    # one number or one per joint, as the CLI's --q1/--q2/--rho
+    ("design", "q1", _GAINS["q1"], ">", "1/rad^2", True),
+    ("design", "rho", _GAINS["rho"], ">", "", True),
+    ("design", "q2", _GAINS["q2"], ">=", "", True),
     ("design", "Kp", _GAINS["Kp"], ">", "1/s^2", True),
     ("design", "Kd", _GAINS["Kd"], ">", "1/s", True),
     ("design", "wn_rad_s", _GAINS["wn_rad_s"], ">", "rad/s", True),

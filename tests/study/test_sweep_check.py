@@ -37,7 +37,7 @@ def _check(sweep: dict, study=STUDY, **kwargs):
 
 @pytest.mark.parametrize("key, kind, fast", [
     ("design.Ts_s", "number", False),                     # float | "auto": the number is drawn
-    ("design.q1", "number", False),                       # float | None
+    ("design.q1", "per_joint", False),                    # float | list | None (as --q1)
     ("design.derivative_filter_tau_s", "number", False),
     ("simulation.delay_samples", "integer", False),
     ("motors.km", "per_joint", False),
