@@ -46,6 +46,9 @@ ROOT = Path(__file__).resolve().parent.parent
 _STABILITY_TESTS = ["tests/design/test_stability.py",
                     "--deselect", "tests/design/test_stability.py::test_jury_verdict_equals_root_test"]
 
+# the pages and their parts on a hand-built summary.json (test_html.py runs a `dfl reproduce`: a minute a mutant)
+_HTML_TESTS = ["tests/report/test_html_parts.py", "tests/report/test_html_built.py"]
+
 #: Tests that exercise each target module (those that import it, directly or through
 #: its package). Paths relative to the repository root.
 TESTS = {
@@ -63,11 +66,11 @@ TESTS = {
     "src/dfl/design/spec.py": ["tests/design/test_pipeline.py"],
     "src/dfl/design/result.py": ["tests/design/test_pipeline.py"],
     "src/dfl/design/design_report.py": ["tests/design/test_pipeline.py"],
-    "src/dfl/report/html.py": ["tests/report/test_html.py"],
-    "src/dfl/report/html_metadata.py": ["tests/report/test_html.py"],
-    "src/dfl/report/html_format.py": ["tests/report/test_html.py"],
-    "src/dfl/report/html_figures.py": ["tests/report/test_html.py"],
-    "src/dfl/report/html_sections.py": ["tests/report/test_html.py"],
+    "src/dfl/report/html.py": _HTML_TESTS,
+    "src/dfl/report/html_metadata.py": _HTML_TESTS,
+    "src/dfl/report/html_format.py": _HTML_TESTS,
+    "src/dfl/report/html_figures.py": _HTML_TESTS,
+    "src/dfl/report/html_sections.py": _HTML_TESTS,
     "src/dfl/simulate/trajectories.py": ["tests/simulate/test_sim_trajectories.py"],
     "src/dfl/simulate/trajectory_types.py": ["tests/simulate/test_sim_trajectories.py"],
     "src/dfl/simulate/trajectory_csv.py": ["tests/simulate/test_sim_trajectories.py"],
@@ -88,6 +91,12 @@ TESTS = {
     "src/dfl/report/sensitivity.py": ["tests/report/test_sensitivity.py", "-k", "built"],
     # the text (section, insertion) on hand-built data; inductance_study itself needs the slow tests
     "src/dfl/report/inductance.py": ["tests/report/test_inductance_report.py", "-k", "built"],
+    # synthetic runs (tests/report/synthetic_runs.py), checked through the Figure objects' data
+    "src/dfl/report/figures.py": ["tests/report/test_figures_built.py"],
+    # a small design (run_design); the readability tests that need a `dfl reproduce` are left out
+    "src/dfl/report/design_figures.py": ["tests/report/test_design_figures.py",
+                                         "tests/report/test_figure_readability.py",
+                                         "-k", "not captions_say and not long_horizon_caption"],
     # a hand-written page, not a reproduce run (needs Chromium: without one the check is skipped)
     "src/dfl/report/browser.py": ["tests/report/test_browser.py"],
 }

@@ -123,3 +123,11 @@ def test_built_insert_section():
     rep = "## What the paper does not report\n\n### sub\n\n- b\n## Files\n"
     assert ind.insert_section(rep, lines) == "## What the paper does not report\n\n### sub\n\n- b\n\n### L\n\ntext" \
                                              "\n## Files\n"
+
+
+def test_built_insert_section_after_a_long_preamble():
+    """The section's end is searched after the heading, not before it (a preamble longer than the heading)."""
+    preamble = "# Reproduction of the paper\n\n## Summary\n\n" + "A sentence of the summary. " * 4 + "\n\n"
+    rep = preamble + "## What the paper does not report\n\n- a\n\n## Runs\n\nx\n"
+    assert ind.insert_section(rep, ["### L"]) == preamble + "## What the paper does not report\n\n- a\n\n### L" \
+                                                            "\n## Runs\n\nx\n"
