@@ -97,6 +97,9 @@ TESTS = {
     "src/dfl/report/design_figures.py": ["tests/report/test_design_figures.py",
                                          "tests/report/test_figure_readability.py",
                                          "-k", "not captions_say and not long_horizon_caption"],
+    # the helpers (summary.json's assembly, write_run, the figure set) on synthetic runs; reproduce() itself
+    # and run_paper_scenario need the slow tests of test_reproduce.py
+    "src/dfl/report/reproduce.py": ["tests/report/test_reproduce_built.py"],
     # a hand-written page, not a reproduce run (needs Chromium: without one the check is skipped)
     "src/dfl/report/browser.py": ["tests/report/test_browser.py"],
 }
@@ -130,6 +133,16 @@ TARGETS = [
      r"|SensitivityTable\.(cell|to_list))$"),
     ("report/inductance text", "src/dfl/report/inductance.py", r"^(inductance_section|insert_section)$"),
     ("report/browser", "src/dfl/report/browser.py", None),
+    ("report/html", "src/dfl/report/html.py", r"^(?!sweep_context|render_sweep_html)"),
+    ("report/html_format", "src/dfl/report/html_format.py", None),
+    ("report/html_metadata", "src/dfl/report/html_metadata.py", None),
+    ("report/html_figures", "src/dfl/report/html_figures.py", None),
+    ("report/html_sections", "src/dfl/report/html_sections.py", None),
+    ("report/figures", "src/dfl/report/figures.py", None),
+    ("report/design_figures", "src/dfl/report/design_figures.py", None),
+    ("report/reproduce helpers", "src/dfl/report/reproduce.py",
+     r"^(_jsonable|_summary_dict|hold_pose|run_verdict|_stage|write_run|_write_figures|_z_plane_with_drive"
+     r"|ReproduceResult\.summary_dict)$"),
 ]
 
 _CMP_SWAP = {ast.Lt: ast.LtE, ast.LtE: ast.Lt, ast.Gt: ast.GtE, ast.GtE: ast.Gt, ast.Eq: ast.NotEq,
