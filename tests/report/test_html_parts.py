@@ -240,6 +240,13 @@ def test_findings_variants():
                                                    "#1 (a), #2 (b) do not hold."
 
 
+def test_findings_drive_loop_without_a_stable_flag_is_stable():
+    summary = _findings_summary()
+    summary["design"]["drive_stability"][0].pop("stable")
+    out = hs._findings(summary, hs._claims(summary)[0])
+    assert out[1]["text"] == "On the electrically driven arm the Tustin loop is stable (max |z| = 1.050)."
+
+
 def test_findings_without_a_long_verdict_or_a_stops_list():
     summary = _findings_summary()
     summary["runs"]["digital_tustin_long"]["verdict"] = None
@@ -377,6 +384,14 @@ def test_chart_data_one_point_per_sample(tmp_path):
     tt = chart["t"]
     assert v["series"] == [pytest.approx([10.0 + x for x in tt]), pytest.approx([20.0 + x for x in tt])]
     assert e["series"] == [pytest.approx([-1e-3 * x for x in tt]), pytest.approx([-2e-3 * x for x in tt])]
+
+
+def test_chart_data_keeps_the_last_sample_despite_round_off(tmp_path):
+    t = np.round(np.arange(0.0, 0.301, 0.025), 10)          # 0.3 / 0.1 = 2.9999999999999996 in floating point
+    assert t[-1] / 0.1 < 3
+    _write_csv(tmp_path / "timeseries_digital_tustin.csv", t)
+    chart = hf._chart_data({"runs": {"digital_tustin": {"Ts_s": 0.1}}}, tmp_path)
+    assert chart["t"] == pytest.approx([0.0, 0.1, 0.2, 0.3], abs=1e-12)
 
 
 def test_chart_data_rounds_and_prefers_the_long_run(tmp_path):
