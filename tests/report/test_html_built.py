@@ -158,6 +158,10 @@ def test_context_margins_hidden_modes_drive(directory):
          "verdict": "stable", "verdict_class": "good"}]
     assert ctx["pose"] == "[0.1, -0.25] rad"
     s = _summary()
+    s["design"]["stability"][1]["hidden_modes"] = [{"description": "where?"}]   # no location: at the origin
+    assert rh.report_context(s, directory)["hidden"][1] == {"where": "tustin, d = 1", "location": "0.0000",
+                                                            "text": "where?"}
+    s = _summary()
     s["design"]["drive_stability"][1].pop("pose_rad")
     assert rh.report_context(s, directory)["pose"] == ""
 
@@ -283,6 +287,7 @@ def test_compare_context(tmp_path):
     (tmp_path / "fig_error_vs_speed.png").write_bytes(_PNG)
     ctx = rh.compare_context(_compare(), tmp_path)
     assert ctx["title"] == "dfl compare: cmp_study" and ctx["generator"] == rh.GENERATOR
+    assert ctx["study"] == "cmp_study" and rh.compare_context({}, tmp_path)["study"] == ""
     assert ctx["move_times"] == ["2", "0.85"] and ctx["velocity_limits"] == "[1.5, 2.25]"
     assert ctx["compensate_inductance"] is True and ctx["findings"] == ["fl is faster."]
     assert ctx["controllers"] == {"pid": "PID", "fl": "FL"}

@@ -394,6 +394,13 @@ def test_chart_data_keeps_the_last_sample_despite_round_off(tmp_path):
     assert chart["t"] == pytest.approx([0.0, 0.1, 0.2, 0.3], abs=1e-12)
 
 
+def test_chart_data_takes_the_point_at_the_instant_not_one_just_before(tmp_path):
+    t = [0.0, 0.005, 0.01 - 5e-8, 0.01, 0.015, 0.02]          # a step of the integrator ends 50 ns before 0.01 s
+    _write_csv(tmp_path / "timeseries_digital_tustin.csv", t)
+    chart = hf._chart_data({"runs": {"digital_tustin": {"Ts_s": 0.01}}}, tmp_path)
+    assert chart["t"] == [0.0, 0.01, 0.02]
+
+
 def test_chart_data_rounds_and_prefers_the_long_run(tmp_path):
     t = np.array([0.0, 0.1234567, 0.25])
     _write_csv(tmp_path / "timeseries_digital_tustin_long.csv", t)
