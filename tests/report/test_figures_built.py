@@ -170,6 +170,7 @@ def test_desired_trajectory_panels():
         assert _lines(ax)[2].get_linestyle() == "-"
     assert axes[0].get_legend().get_title().get_text() == "joints 1 and 2 coincide"
     assert axes[1].get_legend() is None
+    assert all(axes[0].get_shared_x_axes().joined(axes[0], ax) for ax in axes[1:])   # one time axis
 
 
 def test_long_horizon_columns():
@@ -213,3 +214,13 @@ def test_save_figure_size(tmp_path):
     with Image.open(tmp_path / "a.png") as a, Image.open(tmp_path / "b.png") as b:
         assert a.size == (round(7.5 * 110), round(3.4 * 110))
         assert b.size == (round(7.5 * 50), round(3.4 * 50))
+
+
+def test_every_axes_has_its_grid():
+    run = make_run(0.3, error=1e-3, n=2)
+    figs = [rf.plot_tracking_error(run), rf.plot_output(run), rf.plot_motor_voltages(run), rf.plot_load_torques(run),
+            rf.plot_long_horizon({"a": run, "b": run})]
+    for fig in figs:
+        for ax in fig.axes:
+            lines = ax.xaxis.get_gridlines() + ax.yaxis.get_gridlines()
+            assert lines and all(gl.get_visible() for gl in lines), fig
