@@ -193,6 +193,8 @@ def test_write_figures_set_and_titles(tmp_path, monkeypatch, study):
     levels = sorted({abs(float(ln.get_ydata()[0])) for ln in saved[tmp_path / "fig09_motor_voltages.png"].axes[0]
                      .get_lines() if list(ln.get_xdata()) == [0, 1]})
     assert levels == sorted(set(np.asarray(study.plant().motors.V_max, float).tolist()))
+    one_long = {**runs, "digital_tustin_long": make_run(1.0, error=1e-3)}      # both long runs or no fig14
+    assert "fig14_long_horizon.png" not in rp._write_figures(tmp_path, study, design, one_long)
     runs |= {"digital_tustin_long": make_run(1.0, error=1e-3), "digital_prewarp_long": make_run(1.0, method="prewarp")}
     names = rp._write_figures(tmp_path, study, design, runs)
     assert names[-1] == "fig14_long_horizon.png"
