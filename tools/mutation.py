@@ -57,6 +57,9 @@ ROOT = Path(__file__).resolve().parent.parent
 _STABILITY_TESTS = ["tests/design/test_stability.py",
                     "--deselect", "tests/design/test_stability.py::test_jury_verdict_equals_root_test"]
 
+# the pages and their parts on a hand-built summary.json (test_html.py runs a `dfl reproduce`: a minute a mutant)
+_HTML_TESTS = ["tests/report/test_html_parts.py", "tests/report/test_html_built.py"]
+
 #: Tests that exercise each target module (those that import it, directly or through
 #: its package). Paths relative to the repository root.
 TESTS = {
@@ -76,11 +79,11 @@ TESTS = {
     "src/dfl/design/spec.py": ["tests/design/test_pipeline.py"],
     "src/dfl/design/result.py": ["tests/design/test_pipeline.py"],
     "src/dfl/design/design_report.py": ["tests/design/test_pipeline.py"],
-    "src/dfl/report/html.py": ["tests/report/test_html.py"],
-    "src/dfl/report/html_metadata.py": ["tests/report/test_html.py"],
-    "src/dfl/report/html_format.py": ["tests/report/test_html.py"],
-    "src/dfl/report/html_figures.py": ["tests/report/test_html.py"],
-    "src/dfl/report/html_sections.py": ["tests/report/test_html.py"],
+    "src/dfl/report/html.py": _HTML_TESTS,
+    "src/dfl/report/html_metadata.py": _HTML_TESTS,
+    "src/dfl/report/html_format.py": _HTML_TESTS,
+    "src/dfl/report/html_figures.py": _HTML_TESTS,
+    "src/dfl/report/html_sections.py": _HTML_TESTS,
     "src/dfl/simulate/trajectories.py": ["tests/simulate/test_sim_trajectories.py"],
     "src/dfl/simulate/trajectory_types.py": ["tests/simulate/test_sim_trajectories.py"],
     "src/dfl/simulate/trajectory_csv.py": ["tests/simulate/test_sim_trajectories.py"],
@@ -103,6 +106,15 @@ TESTS = {
     "src/dfl/report/sensitivity.py": ["tests/report/test_sensitivity.py", "-k", "built"],
     # the text (section, insertion) on hand-built data; inductance_study itself needs the slow tests
     "src/dfl/report/inductance.py": ["tests/report/test_inductance_report.py", "-k", "built"],
+    # synthetic runs (tests/report/synthetic_runs.py), checked through the Figure objects' data
+    "src/dfl/report/figures.py": ["tests/report/test_figures_built.py"],
+    # a small design (run_design); the readability tests that need a `dfl reproduce` are left out
+    "src/dfl/report/design_figures.py": ["tests/report/test_design_figures.py",
+                                         "tests/report/test_figure_readability.py",
+                                         "-k", "not captions_say and not long_horizon_caption"],
+    # the helpers (summary.json's assembly, write_run, the figure set) on synthetic runs; reproduce() itself
+    # and run_paper_scenario need the slow tests of test_reproduce.py
+    "src/dfl/report/reproduce.py": ["tests/report/test_reproduce_built.py"],
     # a hand-written page, not a reproduce run (needs Chromium: without one the check is skipped)
     "src/dfl/report/browser.py": ["tests/report/test_browser.py"],
     # the study validation: its mirrored tests (tests/study, the fastest to fail), the value checks, the whole
@@ -141,6 +153,16 @@ TARGETS = [
      r"|SensitivityTable\.(cell|to_list))$"),
     ("report/inductance text", "src/dfl/report/inductance.py", r"^(inductance_section|insert_section)$"),
     ("report/browser", "src/dfl/report/browser.py", None),
+    ("report/html", "src/dfl/report/html.py", r"^(?!sweep_context|render_sweep_html)"),
+    ("report/html_format", "src/dfl/report/html_format.py", None),
+    ("report/html_metadata", "src/dfl/report/html_metadata.py", None),
+    ("report/html_figures", "src/dfl/report/html_figures.py", None),
+    ("report/html_sections", "src/dfl/report/html_sections.py", None),
+    ("report/figures", "src/dfl/report/figures.py", None),
+    ("report/design_figures", "src/dfl/report/design_figures.py", None),
+    ("report/reproduce helpers", "src/dfl/report/reproduce.py",
+     r"^(_jsonable|_summary_dict|hold_pose|run_verdict|_stage|write_run|_write_figures|_z_plane_with_drive"
+     r"|ReproduceResult\.summary_dict)$"),
     ("study/schema", "src/dfl/study/schema.py", None),
     ("study/fields", "src/dfl/study/fields.py", None),
     ("study/checks", "src/dfl/study/checks.py", None),
