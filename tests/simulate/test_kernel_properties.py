@@ -49,12 +49,12 @@ def _fixed_steps(puma, x0, V, T, N, use_if):
         if use_if:
             S.q[:] = it.x[:6]
             S.qd[:] = it.x[6:]
-            assert kernels._plant_factor(P, S)
+            assert kernels._plant_factor(P, S.q, S.qd, S.inertia, S.bias, S.inertia_diagonal)
             kernels._damping_modes(S.inertia, P.reflected_damping, IF)
             IF.phi_key[1] = 0.0  # the modes changed: rebuild the phi table
         err, ok = kernels._dop853_step(k * h, h, dyn, None, IF, it)
         assert ok and np.isfinite(err)
-        it.x[:] = it.x_new
+        it.x[:] = it.work[bundles.WORK_X_NEW]
     return it.x.copy()
 
 
@@ -109,7 +109,7 @@ def test_integrator_order_against_a_known_solution(puma):
             kernels._rhs(k * h, it.x, dyn, law, it.f)
             err, ok = kernels._dop853_step(k * h, h, dyn, law, None, it)
             assert ok and np.isfinite(err)
-            it.x[:] = it.x_new
+            it.x[:] = it.work[bundles.WORK_X_NEW]
         return it.x
 
     T = 0.4

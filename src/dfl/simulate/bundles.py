@@ -41,6 +41,17 @@ __all__ = [
 #: Runge-Kutta stages kept by the integrator: the 12 of DOP853 and f at the new point.
 N_STAGE_ROWS = 13
 
+#: Rows of :attr:`Integrator.work`, each (2n,).
+WORK_STAGE_INPUT = 0    #: the RK variables of a stage
+WORK_X_NEW = 1          #: the new state
+WORK_F_NEW = 2          #: its derivative
+WORK_ERROR_5 = 3        #: exponential variant: the mapped 5th-order error
+WORK_STAGE_STATE = 4    #: exponential variant: a stage's true state
+WORK_V_START = 5        #: the RK variables at the start of a step, then the 5th-order error estimate
+WORK_V_NEW = 6          #: the RK variables at the end of a step, then the 3rd-order error estimate
+WORK_ERROR_3 = 7        #: exponential variant: the mapped 3rd-order error
+N_WORK_ROWS = 8
+
 
 class PlantBundle(NamedTuple):
     """The simulated plant: rigid chain, motors reflected to the joints, Coulomb friction.
@@ -149,12 +160,10 @@ class Integrator(NamedTuple):
     ``x`` (2n,) the state and ``f`` (2n,) its derivative are carried from one call to the
     next (the digital loop's FSAL evaluation); ``step_proposals`` (2,): ``[0]`` the next
     step, ``[1]`` the first step after a restart (<= 0: none yet). ``stages`` (13, 2n): the
-    stage derivatives. The ``(2n,)`` rows: ``stage_input`` the RK variables of a stage,
-    ``x_new`` / ``f_new`` the new state and its derivative, ``error_5`` / ``error_3``
-    scratch of the exponential variant's error map, ``stage_state`` a stage's true state
-    (exponential variant), ``v_start`` / ``v_new`` the RK variables at the start and the
-    end of a step, then the 5th- and 3rd-order error estimates. ``counters`` (3,) int64:
-    right-hand-side evaluations, steps, rejected steps (accumulated). On failure
+    stage derivatives. ``work`` (8, 2n): one row per vector of a step (:data:`WORK_STAGE_INPUT`
+    ... :data:`WORK_ERROR_3`); one array rather than eight fields, so that every kernel taking
+    the bundle has fewer arguments to compile. ``counters`` (3,)
+    int64: right-hand-side evaluations, steps, rejected steps (accumulated). On failure
     ``failure`` (4,) int64 = ``[status, joint, sample, n_output_done]`` and
     ``failure_time[0]`` the time, s.
     """
@@ -167,14 +176,7 @@ class Integrator(NamedTuple):
     q_bound: float                 #: rad, divergence bound on ``|q|``
     qd_bound: float                #: rad/s, divergence bound on ``|qd|``
     stages: np.ndarray
-    stage_input: np.ndarray
-    x_new: np.ndarray
-    f_new: np.ndarray
-    error_5: np.ndarray
-    stage_state: np.ndarray
-    v_start: np.ndarray
-    v_new: np.ndarray
-    error_3: np.ndarray
+    work: np.ndarray
     counters: np.ndarray
     failure: np.ndarray
     failure_time: np.ndarray
@@ -327,10 +329,9 @@ def scratch(n: int) -> Scratch:
 def integrator(x, rtol: float, atol: float, q_bound: float = 1e300, qd_bound: float = 1e300) -> Integrator:
     """An :class:`Integrator` on the state ``x`` (2n,; used in place, not copied), counters at zero."""
     n2 = x.shape[0]
-    rows = [np.zeros(n2) for _ in range(8)]
-    return Integrator._make((x, np.zeros(n2), np.zeros(2), float(rtol), float(atol), float(q_bound), float(qd_bound),
-                             np.zeros((N_STAGE_ROWS, n2)), *rows, np.zeros(3, dtype=np.int64),
-                             np.zeros(4, dtype=np.int64), np.zeros(1)))
+    return Integrator(x, np.zeros(n2), np.zeros(2), float(rtol), float(atol), float(q_bound), float(qd_bound),
+                      np.zeros((N_STAGE_ROWS, n2)), np.zeros((N_WORK_ROWS, n2)), np.zeros(3, dtype=np.int64),
+                      np.zeros(4, dtype=np.int64), np.zeros(1))
 
 
 def exponential_integrator(n: int, enabled: bool = True) -> ExponentialIntegrator:

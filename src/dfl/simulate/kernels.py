@@ -72,6 +72,17 @@ from ..models.compiled import (
     _zero_unrelated,
 )
 
+from .bundles import (
+    WORK_ERROR_3,
+    WORK_ERROR_5,
+    WORK_F_NEW,
+    WORK_STAGE_INPUT,
+    WORK_STAGE_STATE,
+    WORK_V_NEW,
+    WORK_V_START,
+    WORK_X_NEW,
+)
+
 _configure_numba_cache()   # before the @njit(cache=True) decorators below (compiled.py ran it too)
 
 __all__ = [
@@ -325,18 +336,15 @@ def plant_acceleration(P, q, qd, V, out):
 
 
 @numba.njit(cache=True)
-def _plant_factor(P, S):
-    """``D(q) = M(q) + diag(Jr)`` at ``(S.q, S.qd)`` by CRBA, factored in place; returns False if not PD.
+def _plant_factor(P, q, qd, M, b, ddiag):
+    """``D(q) = M(q) + diag(Jr)`` at ``(q, qd)`` by CRBA, factored in place; returns False if not PD.
 
-    ``S.inertia`` (n, n) <- upper triangle of ``D(q)`` and, below (diagonal included), its
-    lower Cholesky factor; ``S.inertia_diagonal`` <- the diagonal of ``D(q)``; ``S.bias`` <-
-    ``c(q, qd) + g(q)`` (rigid arm).
+    ``M`` (n, n) <- upper triangle of ``D(q)`` and, below (diagonal included), its lower
+    Cholesky factor; ``ddiag`` (n,) <- the diagonal of ``D(q)``; ``b`` (n,) <- ``c(q, qd) +
+    g(q)`` (rigid arm). The loops pass ``Scratch.inertia``, ``.bias``, ``.inertia_diagonal``.
     """
-    q = S.q
-    M = S.inertia
-    ddiag = S.inertia_diagonal
     n = q.shape[0]
-    _bias_and_inertia(_chain(P), q, S.qd, S.bias, M)
+    _bias_and_inertia(_chain(P), q, qd, b, M)
     Jr = P.reflected_inertia
     for i in range(n):
         M[i, i] += Jr[i]
@@ -505,7 +513,7 @@ def _initial_step(t0, interval, dyn, law, it):
     f = it.f
     rtol = it.rtol
     atol = it.atol
-    ytmp = it.stage_input
+    ytmp = it.work[WORK_STAGE_INPUT]
     f1 = it.stages[1]
     d0 = _rms_scaled(x, x, rtol, atol)
     d1 = _rms_scaled(f, x, rtol, atol)
@@ -612,8 +620,8 @@ def _if_stage(f, cz, lam, tb, Tm, Ti, out):
 def _dop853_step(t, h, dyn, law, IF, it):
     """One DOP853 step of size h from ``(t, x)`` with derivative ``f = f(t, x)`` (``it.x``, ``it.f``).
 
-    ``it`` an :class:`Integrator`; the new state goes to ``it.x_new``, its derivative to
-    ``it.f_new``. Without integrating factor (``IF`` None or not ``IF.enabled``) this is
+    ``it`` an :class:`Integrator`; the new state goes to its row ``WORK_X_NEW``, its
+    derivative to ``WORK_F_NEW``. Without integrating factor (``IF`` None or not ``IF.enabled``) this is
     scipy's DOP853 step (``G = f``).
 
     With it, the step is an exponential (Lawson-type, affine) Runge-Kutta step built on
@@ -640,15 +648,16 @@ def _dop853_step(t, h, dyn, law, IF, it):
     atol = it.atol
     n2 = x.shape[0]
     n = n2 // 2
-    ytmp = it.stage_input
-    xnew = it.x_new
-    fnew = it.f_new
-    ex = it.error_5
-    ys = it.stage_state
-    xv = it.v_start
-    xnv = it.v_new
+    W = it.work
+    ytmp = W[WORK_STAGE_INPUT]
+    xnew = W[WORK_X_NEW]
+    fnew = W[WORK_F_NEW]
+    ex = W[WORK_ERROR_5]
+    ys = W[WORK_STAGE_STATE]
+    xv = W[WORK_V_START]
+    xnv = W[WORK_V_NEW]
     cz = dyn.scratch.exponential_work
-    er = it.error_3
+    er = W[WORK_ERROR_3]
     ok = True
     if IF is not None and IF.enabled:
         lam = IF.lam
@@ -884,8 +893,8 @@ def _integrate(t0, span, restart, dyn, law, IF, it):
     info = it.failure
     finfo = it.failure_time
     n2 = x.shape[0]
-    xnew = it.x_new
-    fnew = it.f_new
+    xnew = it.work[WORK_X_NEW]
+    fnew = it.work[WORK_F_NEW]
     tau = 0.0
     if span <= 0.0:
         return STATUS_OK
@@ -1022,6 +1031,21 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
     u = S.u
     qm = S.q_measured
     qde = S.qd_estimate
+    q = S.q
+    qd = S.qd
+    qd0 = ctrl.qd_initial
+    velocity_mode = loop.velocity_mode
+    Qm = rec.q_measured
+    Qde = rec.qd_estimate
+    Es = rec.error
+    Ws = rec.compensator_output
+    Vv = rec.v
+    Us = rec.u
+    Vcs = rec.V_command
+    Vks = rec.V
+    Sats = rec.saturated
+    Vas = rec.V_applied
+    Aidx = rec.applied_index
     for k in range(k0, k1):
         tk = k * Ts
         span = Ts                      # exactly Ts for every full interval
@@ -1032,9 +1056,9 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
         # the ABA, which leaves them alone; the restart, the reuse branch and the exponential
         # integrator need them
         for i in range(n):
-            S.q[i] = x[i]
-            S.qd[i] = x[n + i]
-        if not _plant_factor(P, S):
+            q[i] = x[i]
+            qd[i] = x[n + i]
+        if not _plant_factor(P, q, qd, M, b, S.inertia_diagonal):
             info[0] = STATUS_NOT_PD
             info[1] = -1
             info[2] = k
@@ -1047,10 +1071,10 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
                 qm[i] = qres[i] * np.floor(x[i] / qres[i])
             else:
                 qm[i] = x[i]
-            if loop.velocity_mode == 0:
+            if velocity_mode == 0:
                 qde[i] = x[n + i]
             elif k == 0:
-                qde[i] = ctrl.qd_initial[i]
+                qde[i] = qd0[i]
             else:
                 qde[i] = (qm[i] - qprev[i]) / Ts
         # ---- compensator D(z) on e_k (direct form I)
@@ -1069,11 +1093,11 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
                     W[i, j] = W[i, j - 1]
                 W[i, 0] = w
             v[i] = qdd_des[k, i] + w
-            rec.q_measured[k, i] = qm[i]
-            rec.qd_estimate[k, i] = qde[i]
-            rec.error[k, i] = e
-            rec.compensator_output[k, i] = w
-            rec.v[k, i] = v[i]
+            Qm[k, i] = qm[i]
+            Qde[k, i] = qde[i]
+            Es[k, i] = e
+            Ws[k, i] = w
+            Vv[k, i] = v[i]
             qprev[i] = qm[i]
         # ---- inner loop with the controller's model
         if loop.reuse_plant_factor and k > 0:
@@ -1092,12 +1116,10 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
         else:
             _model_torque(C, qm, qde, v, S.model_inertia, S.model_bias, u)
         gc = C.voltage_gain
-        Vks = rec.V
-        Sats = rec.saturated
         for i in range(n):
-            rec.u[k, i] = u[i]
+            Us[k, i] = u[i]
             vc = u[i] / gc[i]
-            rec.V_command[k, i] = vc
+            Vcs[k, i] = vc
             sat = abs(vc) > Vmax[i]
             if loop.saturate:
                 if vc > Vmax[i]:
@@ -1113,17 +1135,17 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
         if delay == 0:
             for i in range(n):
                 Vh[i] = Vks[k, i]
-            rec.applied_index[k] = k
+            Aidx[k] = k
         else:
             slot = k % delay
-            rec.applied_index[k] = Iline[slot]
+            Aidx[k] = Iline[slot]
             for i in range(n):
                 Vh[i] = Vline[slot, i]
                 Vline[slot, i] = Vks[k, i]
                 Sline[slot, i] = Sats[k, i]
             Iline[slot] = k
         for i in range(n):
-            rec.V_applied[k, i] = Vh[i]
+            Vas[k, i] = Vh[i]
         # ---- plant over [t_k, t_k+1] with the held voltage
         if k > 0:
             dq = S.qdd
@@ -1173,12 +1195,15 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
 def _record_output(out, o, t, x, f, V, k):
     """Output point ``o`` of the digital loop: time, state, ``qdd`` (from ``f``), held voltage, sample."""
     n = V.shape[0]
+    X = out.x
+    QDD = out.qdd
+    Vo = out.V
     out.t[o] = t
     for i in range(2 * n):
-        out.x[o, i] = x[i]
+        X[o, i] = x[i]
     for i in range(n):
-        out.qdd[o, i] = f[n + i]
-        out.V[o, i] = V[i]
+        QDD[o, i] = f[n + i]
+        Vo[o, i] = V[i]
     out.sample[o] = k
 
 
@@ -1249,7 +1274,7 @@ def integrate_held(t0, t1, dyn, it, IF):
         for i in range(n):
             S.q[i] = x[i]
             S.qd[i] = x[n + i]
-        if not _plant_factor(dyn.plant, S):
+        if not _plant_factor(dyn.plant, S.q, S.qd, S.inertia, S.bias, S.inertia_diagonal):
             it.failure[0] = STATUS_NOT_PD
             it.failure[1] = -1
             it.failure_time[0] = t0

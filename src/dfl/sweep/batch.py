@@ -187,14 +187,7 @@ def _reset(work, start, P, C):
     S.qdd_desired.fill(0.0)
     it = work.it
     it.stages[:] = 0.0
-    it.stage_input[:] = 0.0
-    it.x_new[:] = 0.0
-    it.f_new[:] = 0.0
-    it.error_5[:] = 0.0
-    it.stage_state[:] = 0.0
-    it.v_start[:] = 0.0
-    it.v_new[:] = 0.0
-    it.error_3[:] = 0.0
+    it.work[:] = 0.0
     it.f[:] = 0.0
     IF = work.IF
     IF.lam[:] = 0.0
@@ -234,9 +227,8 @@ def digital_batch(base, plants, loop, start, work, out):
         rec = SampleRecord(r.q_measured, r.qd_estimate, out.error[b], r.compensator_output, r.v, r.u, r.V_command,
                            r.V, out.V_applied[b], out.saturated[b], r.applied_index)
         dout = DigitalOutput(o.t, out.x[b], o.qdd, o.V, o.sample)
-        it = Integrator(t.x, t.f, t.step_proposals, t.rtol, t.atol, t.q_bound, t.qd_bound, t.stages, t.stage_input,
-                        t.x_new, t.f_new, t.error_5, t.stage_state, t.v_start, t.v_new, t.error_3, out.counters[b],
-                        out.failure[b], out.failure_time[b])
+        it = Integrator(t.x, t.f, t.step_proposals, t.rtol, t.atol, t.q_bound, t.qd_bound, t.stages, t.work,
+                        out.counters[b], out.failure[b], out.failure_time[b])
         out.status[b] = _k.digital_run(0, loop.n_samples, loop, w.ctrl, Dynamics(P, w.V, w.scratch), it, w.IF, rec,
                                        dout)
 
