@@ -20,6 +20,7 @@ from dfl.design.discretize import discretize_pd
 from dfl.design.gains import lqr_gains
 from dfl.simulate import electric as el
 from dfl.simulate import paper_trajectory, simulate_digital
+from dfl.simulate.bundles import integrator
 from dfl.simulate.engine import _plant_bundle
 
 STEPS_S = (1e-2, 5e-3, 2e-3, 1e-3, 5e-4)
@@ -28,17 +29,14 @@ STEPS_S = (1e-2, 5e-3, 2e-3, 1e-3, 5e-4)
 def step_norms(plant, P, x0, V, rtol=1e-10, atol=1e-12):
     """Scaled error norms of one step of each length in STEPS_S from ``x0`` (3n,) under ``V``."""
     n = plant.n
-    E = el.electric_bundle(plant.motors, np.diag(plant.D(x0[:n])))
-    Wk = el.electric_scratch(n)
+    dyn = el.electric_dynamics(P, el.electric_bundle(plant.motors, np.diag(plant.D(x0[:n]))), V)
     x = x0.copy()
-    hs, st, info, fi = np.zeros(2), np.zeros(3, np.int64), np.zeros(4, np.int64), np.zeros(1)
-    # span 0: sets up the transient (a, lam) and the slot's derivative f in Wk, restores x
-    el.integrate_held_electric(x, V, 0.0, 0.0, P, E, True, rtol, atol, 1e3, 1e4, hs, Wk, st, info, fi)
-    K, W, f, tau, lam, a, tr = Wk[:7]
-    xr = x.copy()
-    xr[2 * n:] -= a
-    ok = np.ones(1, np.int64)
-    return [el._step(xr, f.copy(), 0.0, h, P, E, V, a, lam, tr, rtol, atol, K, W, tau, ok) for h in STEPS_S], a
+    it = integrator(x, rtol, atol, 1e3, 1e4)
+    # span 0: sets up the transient (a, lam) and the slot's derivative it.f, restores x
+    el.integrate_held_electric(0.0, 0.0, dyn, it)
+    a = dyn.electric_scratch.amplitude
+    x[2 * n:] -= a                   # the RK variables of the step: the current without the transient
+    return [el._step(0.0, 0.0, h, dyn, None, it)[0] for h in STEPS_S], a
 
 
 def main(argv=None) -> None:

@@ -95,6 +95,7 @@ def test_feedforward_and_anti_windup():
 def _pid_one_sample(plant, law, pose, z):
     """Simulated one-sample map of the PID loop: z = (q, qd, i, I_{k-1}, e_{k-1})."""
     from dfl.simulate import electric as el
+    from dfl.simulate.bundles import integrator
     from dfl.simulate.engine import _plant_bundle
 
     n = plant.n
@@ -105,9 +106,8 @@ def _pid_one_sample(plant, law, pose, z):
     x = np.array(z[:3 * n])
     P = _plant_bundle(plant)
     E = el.electric_bundle(plant.motors, np.diag(plant.D(pose)))
-    hs, st, info, fi = np.zeros(2), np.zeros(3, np.int64), np.zeros(4, np.int64), np.zeros(1)
-    assert el.integrate_held_electric(x, np.ascontiguousarray(so.V_command), 0.0, law.Ts, P, E, True, 1e-13, 1e-15,
-                                      1e3, 1e4, hs, el.electric_scratch(n), st, info, fi) == 0
+    assert el.integrate_held_electric(0.0, law.Ts, el.electric_dynamics(P, E, np.ascontiguousarray(so.V_command)),
+                                      integrator(x, 1e-13, 1e-15, 1e3, 1e4)) == 0
     return np.concatenate([x, state.integral, state.e_previous])
 
 

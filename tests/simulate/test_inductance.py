@@ -10,6 +10,7 @@ from dfl.control.laws import DigitalComputedTorqueLaw
 from dfl.design.discretize import discretize_pd
 from dfl.design.drive_loop import drive_loop_matrix, drive_loop_matrix_inductance
 from dfl.design.gains import lqr_gains
+from dfl.simulate import bundles
 from dfl.simulate import electric as el
 from dfl.simulate import quintic, simulate_digital
 from dfl.simulate.engine import _plant_bundle
@@ -80,8 +81,7 @@ def test_energy_balance_with_inductance(puma):
     x0q = np.array([0.1, 0.5, -0.4, 0.3, 0.2, -0.1])
     x = np.concatenate([x0q, np.full(n, 0.4), np.full(n, 0.5)])
     E = el.electric_bundle(m, np.diag(plant.D(x0q)))
-    Wk = el.electric_scratch(n)
-    hs, st, info, fi = np.zeros(2), np.zeros(3, np.int64), np.zeros(4, np.int64), np.zeros(1)
+    it = bundles.integrator(x, 1e-12, 1e-14, 1e3, 1e4)          # x integrated in place
     dt, steps = 2e-5, 500
     E0 = plant.energy(x[:n], x[n:2 * n]) + plant.magnetic_energy(x[2 * n:])
     e_in = loss = 0.0
@@ -91,8 +91,7 @@ def test_energy_balance_with_inductance(puma):
             i, qd = x[2 * n:], x[n:2 * n]
             vals[s] = (V @ i, m.R @ i**2 + (m.bm / m.r**2) @ qd**2)
             if s < steps:
-                status = el.integrate_held_electric(x, V, s * dt, dt, P, E, True, 1e-12, 1e-14, 1e3, 1e4, hs, Wk, st,
-                                                    info, fi)
+                status = el.integrate_held_electric(s * dt, dt, el.electric_dynamics(P, E, V), it)
                 assert status == 0
         w = np.ones(steps + 1)
         w[1:-1:2], w[2:-1:2] = 4.0, 2.0
@@ -119,10 +118,8 @@ def _one_sample_map(plant, Dz, pose, z):
     x = np.array(z[:3 * n], dtype=float)
     P = _plant_bundle(plant)
     E = el.electric_bundle(plant.motors, np.diag(plant.D(pose)))
-    Wk = el.electric_scratch(n)
-    hs, st, info, fi = np.zeros(2), np.zeros(3, np.int64), np.zeros(4, np.int64), np.zeros(1)
-    status = el.integrate_held_electric(x, np.ascontiguousarray(so.V), 0.0, Dz.Ts, P, E, True, 1e-13, 1e-15, 1e3,
-                                        1e4, hs, Wk, st, info, fi)
+    status = el.integrate_held_electric(0.0, Dz.Ts, el.electric_dynamics(P, E, np.ascontiguousarray(so.V)),
+                                        bundles.integrator(x, 1e-13, 1e-15, 1e3, 1e4))
     assert status == 0
     del traj
     return np.concatenate([x, so.error])
@@ -171,8 +168,8 @@ def test_reference_derivative_matches_the_kernel(puma):
     V = np.linspace(-10, 20, N)
     ref = plant.electric_state_derivative(x, V)
     out = np.zeros(3 * N)
-    assert el.rhs_electric(x, _plant_bundle(plant), el.electric_bundle(plant.motors, np.ones(N)), V, np.zeros(N),
-                           np.zeros(N), out)
+    assert el.rhs_electric(x, el.electric_dynamics(_plant_bundle(plant), el.electric_bundle(plant.motors, np.ones(N)),
+                                                   V), out)
     assert np.abs(out - ref).max() < 1e-9 * np.abs(ref).max()
 
 
@@ -303,9 +300,8 @@ def test_held_interval_with_inductance_against_radau(puma, tau):
     errs = []
     for rtol in (1e-6, 1e-8, 1e-10):
         x = x0.copy()
-        hs, st, info, fi = np.zeros(2), np.zeros(3, np.int64), np.zeros(4, np.int64), np.zeros(1)
-        status = el.integrate_held_electric(x, V, 0.0, 0.01, P, E, True, rtol, rtol * 1e-2, 1e3, 1e4, hs,
-                                            el.electric_scratch(n), st, info, fi)
+        status = el.integrate_held_electric(0.0, 0.01, el.electric_dynamics(P, E, V),
+                                            bundles.integrator(x, rtol, rtol * 1e-2, 1e3, 1e4))
         assert status == 0
         errs.append(max(np.abs(x[:n] - ref[:n]).max(), np.abs(x[n:2 * n] - ref[n:2 * n]).max()))
     # measured (max over q, qd) at rtol 1e-6 / 1e-10: 3.4e-8 / 5.3e-12 (0.1 ms), 4.6e-9 / 7.7e-13 (1 ms),

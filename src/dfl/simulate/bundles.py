@@ -6,8 +6,9 @@ bundles are built here, in Python, in one place. Shapes are for ``n`` joints; th
 is ``x = (q, qd)``, shape ``(2n,)``, rad and rad/s. Names follow the field: ``q_*`` a
 position (rad), ``qd_*`` a velocity (rad/s), ``qdd_*`` an acceleration (rad/s^2).
 
-:class:`PlantBundle` and :class:`ControllerModel` keep the field order of the tuples
-they replace (the inductance loops of :mod:`dfl.simulate.electric` read them by index).
+:class:`ElectricBundle`, :class:`ElectricScratch` and :class:`ElectricDynamics` are those of
+the plant with armature inductance (:mod:`dfl.simulate.electric`, state ``x = (q, qd, i)``,
+shape ``(3n,)``; its :class:`Integrator` holds ``(3n,)`` vectors).
 """
 
 from __future__ import annotations
@@ -30,6 +31,9 @@ __all__ = [
     "ControllerState",
     "SampleRecord",
     "DigitalOutput",
+    "ElectricBundle",
+    "ElectricScratch",
+    "ElectricDynamics",
     "plant_bundle",
     "controller_model",
     "scratch",
@@ -116,8 +120,7 @@ class TrajectorySpec(NamedTuple):
 class Scratch(NamedTuple):
     """Work vectors of the loops, overwritten as they go (no meaning between calls).
 
-    The first fifteen keep the order of the tuple they replace (the inductance loops read
-    them by index). At every sample instant the digital loop puts ``D(q_k)`` (upper
+    At every sample instant the digital loop puts ``D(q_k)`` (upper
     triangle) with its Cholesky factor below in ``inertia``, its diagonal in
     ``inertia_diagonal`` and ``c + g`` in ``bias``.
     """
@@ -299,6 +302,48 @@ class DigitalOutput(NamedTuple):
     qdd: np.ndarray
     V: np.ndarray
     sample: np.ndarray
+
+
+class ElectricBundle(NamedTuple):
+    """The motors' electrical side reflected to the joints, each (n,)
+    (:func:`dfl.simulate.electric.electric_bundle`)."""
+
+    inductance: np.ndarray         #: ``L``, H (0: no current state)
+    resistance: np.ndarray         #: ``R``, ohm
+    back_emf: np.ndarray           #: ``kb / r``, V s/rad
+    torque_gain: np.ndarray        #: ``km / r``, N m/A
+    viscous: np.ndarray            #: ``bm / r^2``, N m s/rad
+    current_weight: np.ndarray     #: ``(km/r)(L/R) / D_jj``, rad/s per A: weighs a current's error
+
+
+class ElectricScratch(NamedTuple):
+    """Work vectors of the inductance integrator, each (n,) (:func:`dfl.simulate.electric.electric_scratch`).
+
+    ``rate`` ``-R/L`` (1/s, 0 for ``L = 0``), ``amplitude`` the current's jump at the start
+    of a held interval (A) and ``transient`` its exactly integrated part at a stage (A),
+    ``torque`` the joint torque of an evaluation (N m), ``qdd_start`` the accelerations at
+    the start of the last held interval (rad/s^2).
+    """
+
+    torque: np.ndarray
+    rate: np.ndarray
+    amplitude: np.ndarray
+    transient: np.ndarray
+    qdd_start: np.ndarray
+
+
+class ElectricDynamics(NamedTuple):
+    """The right-hand side of the plant with currents: rigid ``plant``, its ``electric`` side,
+    the voltage ``V`` (n,) (held, or set by the continuous law), the loops' ``scratch``
+    (:class:`Scratch`), the integrator's ``electric_scratch`` (:class:`ElectricScratch`) and
+    ``exact_transient``: integrate the current's transient after each voltage step exactly."""
+
+    plant: PlantBundle
+    electric: ElectricBundle
+    V: np.ndarray
+    scratch: Scratch
+    electric_scratch: ElectricScratch
+    exact_transient: bool
 
 
 # --------------------------------------------------------------------------- builders

@@ -999,17 +999,10 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
     ``D(q_k)`` and ``c + g`` (then equal to the plant's).
     """
     q_des = loop.q_desired
-    qdd_des = loop.qdd_desired
-    num = loop.num
-    den = loop.den
-    qres = loop.q_resolution
-    Vmax = loop.V_max
     Ts = loop.Ts
     t_end = loop.t_end
     n_samples = loop.n_samples
     n_dense = loop.points_per_interval
-    delay = loop.delay
-    C = loop.model
     P = dyn.plant
     S = dyn.scratch
     Vh = dyn.V
@@ -1017,35 +1010,12 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
     f = it.f
     info = it.failure
     finfo = it.failure_time
-    E = ctrl.errors
-    W = ctrl.outputs
-    qprev = ctrl.q_previous
-    Vline = ctrl.V_line
-    Sline = ctrl.saturated_line
-    Iline = ctrl.index_line
     n = q_des.shape[1]
-    m = num.shape[1]
     M = S.inertia
     b = S.bias
-    v = S.v
-    u = S.u
-    qm = S.q_measured
-    qde = S.qd_estimate
     q = S.q
     qd = S.qd
-    qd0 = ctrl.qd_initial
-    velocity_mode = loop.velocity_mode
-    Qm = rec.q_measured
-    Qde = rec.qd_estimate
-    Es = rec.error
-    Ws = rec.compensator_output
-    Vv = rec.v
-    Us = rec.u
-    Vcs = rec.V_command
-    Vks = rec.V
-    Sats = rec.saturated
-    Vas = rec.V_applied
-    Aidx = rec.applied_index
+    Vold = S.V_previous
     for k in range(k0, k1):
         tk = k * Ts
         span = Ts                      # exactly Ts for every full interval
@@ -1065,87 +1035,7 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
             info[3] = k * n_dense
             finfo[0] = tk
             return STATUS_NOT_PD
-        # ---- measurement
-        for i in range(n):
-            if qres[i] > 0.0:
-                qm[i] = qres[i] * np.floor(x[i] / qres[i])
-            else:
-                qm[i] = x[i]
-            if velocity_mode == 0:
-                qde[i] = x[n + i]
-            elif k == 0:
-                qde[i] = qd0[i]
-            else:
-                qde[i] = (qm[i] - qprev[i]) / Ts
-        # ---- compensator D(z) on e_k (direct form I)
-        for i in range(n):
-            e = q_des[k, i] - qm[i]
-            for j in range(m - 1, 0, -1):
-                E[i, j] = E[i, j - 1]
-            E[i, 0] = e
-            w = 0.0
-            for j in range(m):
-                w += num[i, j] * E[i, j]
-            for j in range(1, m):
-                w -= den[i, j] * W[i, j - 1]
-            if m > 1:
-                for j in range(m - 2, 0, -1):
-                    W[i, j] = W[i, j - 1]
-                W[i, 0] = w
-            v[i] = qdd_des[k, i] + w
-            Qm[k, i] = qm[i]
-            Qde[k, i] = qde[i]
-            Es[k, i] = e
-            Ws[k, i] = w
-            Vv[k, i] = v[i]
-            qprev[i] = qm[i]
-        # ---- inner loop with the controller's model
-        if loop.reuse_plant_factor and k > 0:
-            Dd = S.inertia_diagonal
-            Dmc = C.reflected_damping
-            for i in range(n):
-                acc = b[i] + Dmc[i] * qde[i]
-                for j in range(n):
-                    if i == j:
-                        acc += Dd[i] * v[j]
-                    elif i < j:
-                        acc += M[i, j] * v[j]
-                    else:
-                        acc += M[j, i] * v[j]
-                u[i] = acc
-        else:
-            _model_torque(C, qm, qde, v, S.model_inertia, S.model_bias, u)
-        gc = C.voltage_gain
-        for i in range(n):
-            Us[k, i] = u[i]
-            vc = u[i] / gc[i]
-            Vcs[k, i] = vc
-            sat = abs(vc) > Vmax[i]
-            if loop.saturate:
-                if vc > Vmax[i]:
-                    vc = Vmax[i]
-                elif vc < -Vmax[i]:
-                    vc = -Vmax[i]
-            Vks[k, i] = vc
-            Sats[k, i] = sat
-        # ---- delay line
-        Vold = S.V_previous
-        for i in range(n):
-            Vold[i] = Vh[i]
-        if delay == 0:
-            for i in range(n):
-                Vh[i] = Vks[k, i]
-            Aidx[k] = k
-        else:
-            slot = k % delay
-            Aidx[k] = Iline[slot]
-            for i in range(n):
-                Vh[i] = Vline[slot, i]
-                Vline[slot, i] = Vks[k, i]
-                Sline[slot, i] = Sats[k, i]
-            Iline[slot] = k
-        for i in range(n):
-            Vas[k, i] = Vh[i]
+        _controller_sample(k, x, loop, ctrl, S, rec, Vh)
         # ---- plant over [t_k, t_k+1] with the held voltage
         if k > 0:
             dq = S.qdd
@@ -1189,6 +1079,137 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
     info[2] = k1
     info[3] = k1 * n_dense + (1 if k1 == n_samples else 0)
     return STATUS_OK
+
+
+@numba.njit(cache=True)
+def _controller_sample(k, x, loop, ctrl, S, rec, Vh):
+    """Sample ``k`` of the digital controller: measure ``x``, run ``D(z)`` and the inner loop,
+    saturate, push the command through the delay line; ``Vh`` (n,) <- the applied voltage.
+
+    Shared by :func:`digital_run` and :func:`dfl.simulate.electric.digital_run_electric`.
+    ``x`` the plant state at ``t_k`` (its first ``2n`` entries ``(q, qd)``); ``loop`` a
+    :class:`DigitalLoop`, ``ctrl`` a :class:`ControllerState` (updated), ``S`` a
+    :class:`Scratch` (``S.inertia``, ``.inertia_diagonal``, ``.bias``: the plant's ``D(q_k)``
+    and ``c + g`` when ``loop.reuse_plant_factor``; ``S.V_previous`` <- the voltage held
+    before), ``rec`` a :class:`SampleRecord` (row ``k`` written).
+    """
+    q_des = loop.q_desired
+    qdd_des = loop.qdd_desired
+    num = loop.num
+    den = loop.den
+    qres = loop.q_resolution
+    Vmax = loop.V_max
+    Ts = loop.Ts
+    delay = loop.delay
+    C = loop.model
+    E = ctrl.errors
+    W = ctrl.outputs
+    qprev = ctrl.q_previous
+    Vline = ctrl.V_line
+    Sline = ctrl.saturated_line
+    Iline = ctrl.index_line
+    qd0 = ctrl.qd_initial
+    n = q_des.shape[1]
+    m = num.shape[1]
+    M = S.inertia
+    b = S.bias
+    v = S.v
+    u = S.u
+    qm = S.q_measured
+    qde = S.qd_estimate
+    velocity_mode = loop.velocity_mode
+    Qm = rec.q_measured
+    Qde = rec.qd_estimate
+    Es = rec.error
+    Ws = rec.compensator_output
+    Vv = rec.v
+    Us = rec.u
+    Vcs = rec.V_command
+    Vks = rec.V
+    Sats = rec.saturated
+    Vas = rec.V_applied
+    Aidx = rec.applied_index
+    # ---- measurement
+    for i in range(n):
+        if qres[i] > 0.0:
+            qm[i] = qres[i] * np.floor(x[i] / qres[i])
+        else:
+            qm[i] = x[i]
+        if velocity_mode == 0:
+            qde[i] = x[n + i]
+        elif k == 0:
+            qde[i] = qd0[i]
+        else:
+            qde[i] = (qm[i] - qprev[i]) / Ts
+    # ---- compensator D(z) on e_k (direct form I)
+    for i in range(n):
+        e = q_des[k, i] - qm[i]
+        for j in range(m - 1, 0, -1):
+            E[i, j] = E[i, j - 1]
+        E[i, 0] = e
+        w = 0.0
+        for j in range(m):
+            w += num[i, j] * E[i, j]
+        for j in range(1, m):
+            w -= den[i, j] * W[i, j - 1]
+        if m > 1:
+            for j in range(m - 2, 0, -1):
+                W[i, j] = W[i, j - 1]
+            W[i, 0] = w
+        v[i] = qdd_des[k, i] + w
+        Qm[k, i] = qm[i]
+        Qde[k, i] = qde[i]
+        Es[k, i] = e
+        Ws[k, i] = w
+        Vv[k, i] = v[i]
+        qprev[i] = qm[i]
+    # ---- inner loop with the controller's model
+    if loop.reuse_plant_factor and k > 0:
+        Dd = S.inertia_diagonal
+        Dmc = C.reflected_damping
+        for i in range(n):
+            acc = b[i] + Dmc[i] * qde[i]
+            for j in range(n):
+                if i == j:
+                    acc += Dd[i] * v[j]
+                elif i < j:
+                    acc += M[i, j] * v[j]
+                else:
+                    acc += M[j, i] * v[j]
+            u[i] = acc
+    else:
+        _model_torque(C, qm, qde, v, S.model_inertia, S.model_bias, u)
+    gc = C.voltage_gain
+    for i in range(n):
+        Us[k, i] = u[i]
+        vc = u[i] / gc[i]
+        Vcs[k, i] = vc
+        sat = abs(vc) > Vmax[i]
+        if loop.saturate:
+            if vc > Vmax[i]:
+                vc = Vmax[i]
+            elif vc < -Vmax[i]:
+                vc = -Vmax[i]
+        Vks[k, i] = vc
+        Sats[k, i] = sat
+    # ---- delay line
+    Vold = S.V_previous
+    for i in range(n):
+        Vold[i] = Vh[i]
+    if delay == 0:
+        for i in range(n):
+            Vh[i] = Vks[k, i]
+        Aidx[k] = k
+    else:
+        slot = k % delay
+        Aidx[k] = Iline[slot]
+        for i in range(n):
+            Vh[i] = Vline[slot, i]
+            Vline[slot, i] = Vks[k, i]
+            Sline[slot, i] = Sats[k, i]
+        Iline[slot] = k
+    for i in range(n):
+        Vas[k, i] = Vh[i]
 
 
 @numba.njit(cache=True, inline="always")

@@ -181,20 +181,16 @@ def simulate_sampled(plant: Plant, law, trajectory: Trajectory, duration: float,
 
     P = _plant_bundle(plant)
     if electric:
-        E = _el.electric_bundle(m, np.diag(plant.D(x0[:n])))
-        Wk = _el.electric_scratch(n)
         x = np.concatenate([x0, i_init])
+        dyn_el = _el.electric_dynamics(P, _el.electric_bundle(m, np.diag(plant.D(x0[:n]))), np.zeros(n),
+                                       exact_transient)
+        it = _b.integrator(x, rtol, atol, qb, qdb)
     else:
         x = x0.copy()
-    hstate = np.zeros(2)
-    stats = np.zeros(3, dtype=np.int64)
-    info = np.zeros(4, dtype=np.int64)
-    finfo = np.zeros(1)
-    if not electric:
         dyn = _b.Dynamics(P, np.zeros(n), _scratch(n))
-        it = _b.integrator(x, rtol, atol)._replace(step_proposals=hstate, counters=stats, failure=info,
-                                                    failure_time=finfo)
+        it = _b.integrator(x, rtol, atol)
         IF = _b.exponential_integrator(n)
+    stats, info, finfo = it.counters, it.failure, it.failure_time
 
     names = ("Qm", "Qde", "Es", "Ws", "Vv", "Us", "Vcs", "Vks", "Vas")
     S_arr = {name: np.zeros((K, n)) for name in names}
@@ -258,9 +254,8 @@ def simulate_sampled(plant: Plant, law, trajectory: Trajectory, duration: float,
             SatOut[o] = sat_a
             if electric:
                 Iout[o] = np.where(has_L, x[2 * n:], m.current(Va, x[n:2 * n]))
-                status = _el.integrate_held_electric(x, Va, tj, sub, P, E, bool(exact_transient), rtol, atol, qb,
-                                                     qdb, hstate, Wk, stats, info, finfo)
-                QDD[o] = Wk[7]                    # qdd at t_j (continuous, as the current is)
+                status = _el.integrate_held_electric(tj, sub, dyn_el._replace(V=Va), it)
+                QDD[o] = dyn_el.electric_scratch.qdd_start     # qdd at t_j (continuous, as the current is)
             else:
                 Iout[o] = m.current(Va, x[n:2 * n])
                 status = _k.integrate_held(tj, tj + sub, dyn._replace(V=Va), it, IF)
@@ -276,7 +271,7 @@ def simulate_sampled(plant: Plant, law, trajectory: Trajectory, duration: float,
     SatOut[o] = sat_a
     if electric:
         Iout[o] = np.where(has_L, x[2 * n:], m.current(Va, x[n:2 * n]))
-        QDD[o] = Wk[2][n:2 * n]
+        QDD[o] = it.work[_b.WORK_F_NEW][n:2 * n]
     else:
         Iout[o] = m.current(Va, x[n:2 * n])
     meta.update(n_rhs_evaluations=int(stats[0]), n_steps=int(stats[1]), n_rejected_steps=int(stats[2]),
@@ -346,39 +341,36 @@ def simulate_digital_electric(plant: Plant, controller, controller_plant: Plant,
     V_hold = np.clip(V_hold, -Vmax, Vmax) if saturate else V_hold
     sat_hold = np.abs(V_hold) > Vmax
     i_init = m.current(V_hold, x0[n:])
-    P = _plant_bundle(plant)
-    C = _controller_bundle(controller_plant)
-    E = _el.electric_bundle(m, np.diag(plant.D(x0[:n])))
-    Wk = _el.electric_scratch(n)
     x = np.concatenate([x0, i_init])
     num = np.ascontiguousarray(controller.num, dtype=float)
     den = np.ascontiguousarray(controller.den, dtype=float)
     mm = num.shape[1]
-    Ec, Wc = np.zeros((n, mm)), np.zeros((n, max(mm - 1, 1)))
-    qprev = law.measure(x0[:n])
-    qd0 = x0[n:].copy()
+    loop = _b.DigitalLoop(
+        n_samples=K, Ts=Ts, t_end=T, model=_controller_bundle(controller_plant), num=num, den=den,
+        q_desired=qd_s, qd_desired=qdd_s, qdd_desired=qddd_s, delay=d,
+        q_resolution=np.zeros(n) if quantization is None else np.array(quantization, dtype=float),
+        velocity_mode=0 if velocity == "sampled" else 1, V_max=Vmax, saturate=bool(saturate),
+        points_per_interval=Nd, reuse_plant_factor=False)
     Lb = max(d, 1)
-    Vline, Sline, Iline = np.tile(V_hold, (Lb, 1)), np.tile(sat_hold, (Lb, 1)), np.full(Lb, -1, dtype=np.int64)
-    S = _scratch(n)
-    Vh = V_hold.copy()
-    hstate = np.zeros(2)
-    stats = np.zeros(3, dtype=np.int64)
-    info = np.zeros(4, dtype=np.int64)
-    finfo = np.zeros(1)
-    qres = np.zeros(n) if quantization is None else np.array(quantization, dtype=float)
-    S_arr = {name: np.zeros((K, n)) for name in ("Qm", "Qde", "Es", "Ws", "Vv", "Us", "Vcs", "Vks", "Vas")}
-    Sats = np.zeros((K, n), dtype=bool)
-    Aidx = np.zeros(K, dtype=np.int64)
+    ctrl = _b.ControllerState(errors=np.zeros((n, mm)), outputs=np.zeros((n, max(mm - 1, 1))),
+                              q_previous=law.measure(x0[:n]), qd_initial=x0[n:].copy(),
+                              V_line=np.tile(V_hold, (Lb, 1)), saturated_line=np.tile(sat_hold, (Lb, 1)),
+                              index_line=np.full(Lb, -1, dtype=np.int64))
+    dyn = _el.electric_dynamics(_plant_bundle(plant), _el.electric_bundle(m, np.diag(plant.D(x0[:n]))),
+                                V_hold.copy(), exact_transient)
+    it = _b.integrator(x, rtol, atol, q_bound, qd_bound)
+    stats, info, finfo = it.counters, it.failure, it.failure_time
+    rec = _b.sample_record(K, n)
+    S_arr = {"Qm": rec.q_measured, "Qde": rec.qd_estimate, "Es": rec.error, "Ws": rec.compensator_output,
+             "Vv": rec.v, "Us": rec.u, "Vcs": rec.V_command, "Vks": rec.V, "Vas": rec.V_applied}
+    Sats, Aidx = rec.saturated, rec.applied_index
     n_out = K * Nd + 1
-    Tout, Xout, Iout = np.zeros(n_out), np.zeros((n_out, 2 * n)), np.zeros((n_out, n))
-    QDD, Vout, Oidx = np.zeros((n_out, n)), np.zeros((n_out, n)), np.zeros(n_out, dtype=np.int64)
+    out = _b.DigitalOutput(np.zeros(n_out), np.zeros((n_out, 2 * n)), np.zeros((n_out, n)), np.zeros((n_out, n)),
+                           np.zeros(n_out, dtype=np.int64))
+    Tout, Xout, QDD, Vout, Oidx = out
+    Iout = np.zeros((n_out, n))
     wall0 = _time.perf_counter()
-    status = _el.digital_run_electric(
-        K, Ts, T, P, C, E, num, den, qd_s, qdd_s, qddd_s, d, qres, 0 if velocity == "sampled" else 1, Vmax,
-        bool(saturate), rtol, atol, q_bound, qd_bound, Nd, bool(exact_transient), x, hstate, Ec, Wc, qprev, qd0,
-        Vline, Sline, Iline, S, Wk, Vh, S_arr["Qm"], S_arr["Qde"], S_arr["Es"], S_arr["Ws"], S_arr["Vv"],
-        S_arr["Us"], S_arr["Vcs"], S_arr["Vks"], S_arr["Vas"], Sats, Aidx, Tout, Xout, Iout, QDD, Vout, Oidx,
-        stats, info, finfo)
+    status = _el.digital_run_electric(loop, ctrl, dyn, it, rec, out, Iout)
     method = controller.method
     meta = {"plant": plant.name, "controller_model": controller_plant.name, "method": method,
             "engine": "electric.digital_run_electric", "saturate": bool(saturate), "rtol": rtol, "atol": atol,
@@ -415,12 +407,6 @@ def simulate_continuous_electric(plant: Plant, gains, trajectory: Trajectory, t_
 
     n = plant.n
     m = plant.motors
-    P = _plant_bundle(plant)
-    C = _controller_bundle(controller_plant)
-    Tr = trajectory.kernel_spec()
-    E = _el.electric_bundle(m, np.diag(plant.D(np.asarray(x0)[:n])))
-    Wk = _el.electric_scratch(n)
-    S = _scratch(n)
     Vmax = np.array(m.V_max, dtype=float)
     Kp = np.array(gains.Kp, dtype=float)
     Kd = np.array(gains.Kd, dtype=float)
@@ -433,16 +419,17 @@ def simulate_continuous_electric(plant: Plant, gains, trajectory: Trajectory, t_
     i_init = m.current(V0, x0[n:])
     x = np.concatenate([np.asarray(x0, dtype=float), i_init])
     k = t_out.size
-    X, Iout, QDD, Vo, Vco = (np.zeros((k, 2 * n)), np.zeros((k, n)), np.zeros((k, n)), np.zeros((k, n)),
-                             np.zeros((k, n)))
-    V, Vc = np.zeros(n), np.zeros(n)
-    hstate = np.zeros(2)
-    stats = np.zeros(3, dtype=np.int64)
-    info = np.zeros(4, dtype=np.int64)
-    finfo = np.zeros(1)
+    out = _b.ContinuousOutput(t_out, np.zeros((k, 2 * n)), np.zeros((k, n)), np.zeros((k, n)), np.zeros((k, n)))
+    _, X, QDD, Vo, Vco = out
+    Iout = np.zeros((k, n))
+    claw = _b.ContinuousLaw(_controller_bundle(controller_plant), trajectory.kernel_spec(), Kp, Kd, Vmax,
+                            bool(saturate))
+    dyn = _el.electric_dynamics(_plant_bundle(plant), _el.electric_bundle(m, np.diag(plant.D(np.asarray(x0)[:n]))),
+                                np.zeros(n))
+    it = _b.integrator(x, rtol, atol, q_bound, qd_bound)
+    stats, info, finfo = it.counters, it.failure, it.failure_time
     wall0 = _time.perf_counter()
-    status = _el.continuous_run_electric(t_out, P, E, C, Tr, Kp, Kd, Vmax, bool(saturate), rtol, atol, q_bound,
-                                         qd_bound, x, hstate, S, Wk, V, Vc, X, Iout, QDD, Vo, Vco, stats, info, finfo)
+    status = _el.continuous_run_electric(claw, dyn, it, out, Iout)
     md = dict(meta)
     md.update(engine="electric.continuous_run_electric", inductance_H=np.asarray(m.L).tolist(),
               i0_A=np.asarray(i_init).tolist(), n_rhs_evaluations=int(stats[0]), n_steps=int(stats[1]),
