@@ -6,8 +6,9 @@ bundles are built here, in Python, in one place. Shapes are for ``n`` joints; th
 is ``x = (q, qd)``, shape ``(2n,)``, rad and rad/s. Names follow the field: ``q_*`` a
 position (rad), ``qd_*`` a velocity (rad/s), ``qdd_*`` an acceleration (rad/s^2).
 
-:class:`PlantBundle` and :class:`ControllerModel` keep the field order of the tuples
-they replace (the inductance loops of :mod:`dfl.simulate.electric` read them by index).
+:class:`ElectricBundle`, :class:`ElectricScratch` and :class:`ElectricDynamics` are those of
+the plant with armature inductance (:mod:`dfl.simulate.electric`, state ``x = (q, qd, i)``,
+shape ``(3n,)``; its :class:`Integrator` holds ``(3n,)`` vectors).
 """
 
 from __future__ import annotations
@@ -30,6 +31,9 @@ __all__ = [
     "ControllerState",
     "SampleRecord",
     "DigitalOutput",
+    "ElectricBundle",
+    "ElectricScratch",
+    "ElectricDynamics",
     "plant_bundle",
     "controller_model",
     "scratch",
@@ -43,6 +47,17 @@ __all__ = [
 N_STAGE_ROWS = 16
 #: Rows of the exponential integrator's phi table: the 12 stage nodes and the step's end.
 N_PHI_ROWS = 13
+
+#: Rows of :attr:`Integrator.work`, each (2n,).
+WORK_STAGE_INPUT = 0    #: the RK variables of a stage
+WORK_X_NEW = 1          #: the new state
+WORK_F_NEW = 2          #: its derivative
+WORK_ERROR_5 = 3        #: exponential variant: the mapped 5th-order error
+WORK_STAGE_STATE = 4    #: exponential variant: a stage's true state
+WORK_V_START = 5        #: the RK variables at the start of a step, then the 5th-order error estimate
+WORK_V_NEW = 6          #: the RK variables at the end of a step, then the 3rd-order error estimate
+WORK_ERROR_3 = 7        #: exponential variant: the mapped 3rd-order error
+N_WORK_ROWS = 8
 
 
 class PlantBundle(NamedTuple):
@@ -108,8 +123,7 @@ class TrajectorySpec(NamedTuple):
 class Scratch(NamedTuple):
     """Work vectors of the loops, overwritten as they go (no meaning between calls).
 
-    The first fifteen keep the order of the tuple they replace (the inductance loops read
-    them by index). At every sample instant the digital loop puts ``D(q_k)`` (upper
+    At every sample instant the digital loop puts ``D(q_k)`` (upper
     triangle) with its Cholesky factor below in ``inertia``, its diagonal in
     ``inertia_diagonal`` and ``c + g`` in ``bias``.
     """
@@ -152,16 +166,14 @@ class Integrator(NamedTuple):
     ``x`` (2n,) the state and ``f`` (2n,) its derivative are carried from one call to the
     next (the digital loop's FSAL evaluation); ``step_proposals`` (2,): ``[0]`` the next
     step, ``[1]`` the first step after a restart (<= 0: none yet). ``stages`` (16, 2n): the
-    stage derivatives (the 12 stages, f at the new point, the dense output's 3). The
-    ``(2n,)`` rows: ``stage_input`` the RK variables of a stage, ``x_new`` / ``f_new`` the
-    new state and its derivative, ``error_5`` / ``error_3`` scratch of the exponential
-    variant's error map, ``stage_state`` a stage's true state (exponential variant),
-    ``v_start`` / ``v_new`` the RK variables at the start and the end of a step, then the
-    5th- and 3rd-order error estimates (the dense output reuses them: ``v_start`` the
-    start, ``v_new`` the increment, ``error_3`` / ``error_5`` scratch). ``counters`` (3,) int64:
-    right-hand-side evaluations, steps, rejected steps (accumulated). On failure
-    ``failure`` (4,) int64 = ``[status, joint, sample, n_output_done]`` and
-    ``failure_time[0]`` the time, s.
+    stage derivatives (the 12 stages, f at the new point, the dense output's 3). ``work``
+    (8, 2n): one row per vector of a step (:data:`WORK_STAGE_INPUT` ... :data:`WORK_ERROR_3`;
+    the dense output reuses them: :data:`WORK_V_START` the start, :data:`WORK_V_NEW` the
+    increment, :data:`WORK_ERROR_3` / :data:`WORK_ERROR_5` scratch); one array rather than
+    eight fields, so that every kernel taking the bundle has fewer arguments to compile.
+    ``counters`` (3,) int64: right-hand-side evaluations, steps, rejected steps
+    (accumulated). On failure ``failure`` (4,) int64 = ``[status, joint, sample,
+    n_output_done]`` and ``failure_time[0]`` the time, s.
     """
 
     x: np.ndarray
@@ -172,14 +184,7 @@ class Integrator(NamedTuple):
     q_bound: float                 #: rad, divergence bound on ``|q|``
     qd_bound: float                #: rad/s, divergence bound on ``|qd|``
     stages: np.ndarray
-    stage_input: np.ndarray
-    x_new: np.ndarray
-    f_new: np.ndarray
-    error_5: np.ndarray
-    stage_state: np.ndarray
-    v_start: np.ndarray
-    v_new: np.ndarray
-    error_3: np.ndarray
+    work: np.ndarray
     counters: np.ndarray
     failure: np.ndarray
     failure_time: np.ndarray
@@ -304,6 +309,48 @@ class DigitalOutput(NamedTuple):
     sample: np.ndarray
 
 
+class ElectricBundle(NamedTuple):
+    """The motors' electrical side reflected to the joints, each (n,)
+    (:func:`dfl.simulate.electric.electric_bundle`)."""
+
+    inductance: np.ndarray         #: ``L``, H (0: no current state)
+    resistance: np.ndarray         #: ``R``, ohm
+    back_emf: np.ndarray           #: ``kb / r``, V s/rad
+    torque_gain: np.ndarray        #: ``km / r``, N m/A
+    viscous: np.ndarray            #: ``bm / r^2``, N m s/rad
+    current_weight: np.ndarray     #: ``(km/r)(L/R) / D_jj``, rad/s per A: weighs a current's error
+
+
+class ElectricScratch(NamedTuple):
+    """Work vectors of the inductance integrator, each (n,) (:func:`dfl.simulate.electric.electric_scratch`).
+
+    ``rate`` ``-R/L`` (1/s, 0 for ``L = 0``), ``amplitude`` the current's jump at the start
+    of a held interval (A) and ``transient`` its exactly integrated part at a stage (A),
+    ``torque`` the joint torque of an evaluation (N m), ``qdd_start`` the accelerations at
+    the start of the last held interval (rad/s^2).
+    """
+
+    torque: np.ndarray
+    rate: np.ndarray
+    amplitude: np.ndarray
+    transient: np.ndarray
+    qdd_start: np.ndarray
+
+
+class ElectricDynamics(NamedTuple):
+    """The right-hand side of the plant with currents: rigid ``plant``, its ``electric`` side,
+    the voltage ``V`` (n,) (held, or set by the continuous law), the loops' ``scratch``
+    (:class:`Scratch`), the integrator's ``electric_scratch`` (:class:`ElectricScratch`) and
+    ``exact_transient``: integrate the current's transient after each voltage step exactly."""
+
+    plant: PlantBundle
+    electric: ElectricBundle
+    V: np.ndarray
+    scratch: Scratch
+    electric_scratch: ElectricScratch
+    exact_transient: bool
+
+
 # --------------------------------------------------------------------------- builders
 def controller_model(plant) -> ControllerModel:
     """The :class:`ControllerModel` of a :class:`~dfl.models.plant.Plant`."""
@@ -332,10 +379,9 @@ def scratch(n: int) -> Scratch:
 def integrator(x, rtol: float, atol: float, q_bound: float = 1e300, qd_bound: float = 1e300) -> Integrator:
     """An :class:`Integrator` on the state ``x`` (2n,; used in place, not copied), counters at zero."""
     n2 = x.shape[0]
-    rows = [np.zeros(n2) for _ in range(8)]
-    return Integrator._make((x, np.zeros(n2), np.zeros(2), float(rtol), float(atol), float(q_bound), float(qd_bound),
-                             np.zeros((N_STAGE_ROWS, n2)), *rows, np.zeros(3, dtype=np.int64),
-                             np.zeros(4, dtype=np.int64), np.zeros(1)))
+    return Integrator(x, np.zeros(n2), np.zeros(2), float(rtol), float(atol), float(q_bound), float(qd_bound),
+                      np.zeros((N_STAGE_ROWS, n2)), np.zeros((N_WORK_ROWS, n2)), np.zeros(3, dtype=np.int64),
+                      np.zeros(4, dtype=np.int64), np.zeros(1))
 
 
 def exponential_integrator(n: int, enabled: bool = True) -> ExponentialIntegrator:

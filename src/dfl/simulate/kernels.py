@@ -75,6 +75,16 @@ from ..models.compiled import (
     _zero_unrelated,
 )
 from ._dop853_tableau import _A, _A_EXTRA, _B, _C, _C_EXTRA, _D, _E3, _E5, _NST
+from .bundles import (
+    WORK_ERROR_3,
+    WORK_ERROR_5,
+    WORK_F_NEW,
+    WORK_STAGE_INPUT,
+    WORK_STAGE_STATE,
+    WORK_V_NEW,
+    WORK_V_START,
+    WORK_X_NEW,
+)
 
 _configure_numba_cache()   # before the @njit(cache=True) decorators below (compiled.py ran it too)
 
@@ -213,18 +223,15 @@ def plant_acceleration(P, q, qd, V, out):
 
 
 @numba.njit(cache=True)
-def _plant_factor(P, S):
-    """``D(q) = M(q) + diag(Jr)`` at ``(S.q, S.qd)`` by CRBA, factored in place; returns False if not PD.
+def _plant_factor(P, q, qd, M, b, ddiag):
+    """``D(q) = M(q) + diag(Jr)`` at ``(q, qd)`` by CRBA, factored in place; returns False if not PD.
 
-    ``S.inertia`` (n, n) <- upper triangle of ``D(q)`` and, below (diagonal included), its
-    lower Cholesky factor; ``S.inertia_diagonal`` <- the diagonal of ``D(q)``; ``S.bias`` <-
-    ``c(q, qd) + g(q)`` (rigid arm).
+    ``M`` (n, n) <- upper triangle of ``D(q)`` and, below (diagonal included), its lower
+    Cholesky factor; ``ddiag`` (n,) <- the diagonal of ``D(q)``; ``b`` (n,) <- ``c(q, qd) +
+    g(q)`` (rigid arm). The loops pass ``Scratch.inertia``, ``.bias``, ``.inertia_diagonal``.
     """
-    q = S.q
-    M = S.inertia
-    ddiag = S.inertia_diagonal
     n = q.shape[0]
-    _bias_and_inertia(_chain(P), q, S.qd, S.bias, M)
+    _bias_and_inertia(_chain(P), q, qd, b, M)
     Jr = P.reflected_inertia
     for i in range(n):
         M[i, i] += Jr[i]
@@ -393,7 +400,7 @@ def _initial_step(t0, interval, dyn, law, it):
     f = it.f
     rtol = it.rtol
     atol = it.atol
-    ytmp = it.stage_input
+    ytmp = it.work[WORK_STAGE_INPUT]
     f1 = it.stages[1]
     d0 = _rms_scaled(x, x, rtol, atol)
     d1 = _rms_scaled(f, x, rtol, atol)
@@ -504,9 +511,9 @@ def _if_stage(f, cz, lam, tb, Tm, Ti, out):
 def _dop853_step(t, h, dyn, law, IF, it):
     """One DOP853 step of size h from ``(t, x)`` with derivative ``f = f(t, x)`` (``it.x``, ``it.f``).
 
-    ``it`` an :class:`Integrator`; the new state goes to ``it.x_new``, its derivative to
-    ``it.f_new``. Without integrating factor (``IF`` None or not ``IF.enabled``) this is
-    scipy's DOP853 step (``G = f``).
+    ``it`` an :class:`Integrator`; the new state goes to its row ``WORK_X_NEW``, its
+    derivative to ``WORK_F_NEW``. Without integrating factor (``IF`` None or not
+    ``IF.enabled``) this is scipy's DOP853 step (``G = f``).
 
     With it, the step is an exponential (Lawson-type, affine) Runge-Kutta step built on
     the DOP853 tableau: write ``f(y) = L y + c + R(y)`` with the linear velocity damping
@@ -532,15 +539,16 @@ def _dop853_step(t, h, dyn, law, IF, it):
     atol = it.atol
     n2 = x.shape[0]
     n = n2 // 2
-    ytmp = it.stage_input
-    xnew = it.x_new
-    fnew = it.f_new
-    ex = it.error_5
-    ys = it.stage_state
-    xv = it.v_start
-    xnv = it.v_new
+    W = it.work
+    ytmp = W[WORK_STAGE_INPUT]
+    xnew = W[WORK_X_NEW]
+    fnew = W[WORK_F_NEW]
+    ex = W[WORK_ERROR_5]
+    ys = W[WORK_STAGE_STATE]
+    xv = W[WORK_V_START]
+    xnv = W[WORK_V_NEW]
     cz = dyn.scratch.exponential_work
-    er = it.error_3
+    er = W[WORK_ERROR_3]
     ok = True
     if IF is not None and IF.enabled:
         lam = IF.lam
@@ -791,13 +799,14 @@ def _dense_prepare(t, h, dyn, law, IF, it, F, tab):
     """Interpolation coefficients of the step just accepted from ``(t, it.x)`` of size ``h``.
 
     Hairer's dense output of DOP853 (as scipy's ``DOP853._dense_output_impl``), called
-    right after :func:`_dop853_step` (``it.stages[:12]`` its stages, ``it.f_new`` f at the
-    new point): ``stages[12]`` <- the stage at the new point, ``stages[13:16]`` <- the three
-    extra stages, ``F`` (7, 2n) <- the coefficients of the interpolating polynomial,
-    ``it.v_start`` <- the integration variables at the start. The polynomial is in the
-    integration variables: ``(q, qd)``, or for the exponential variant the RK variables
-    ``(v_q, v_z)``, whose extra stages are evaluated and mapped like the others (their phi
-    functions in ``tab[0:3]``, ``tab`` (4, 4, n)); :func:`_dense_state` maps a point back.
+    right after :func:`_dop853_step` (``it.stages[:12]`` its stages, ``it.work[WORK_F_NEW]``
+    f at the new point): ``stages[12]`` <- the stage at the new point, ``stages[13:16]`` <-
+    the three extra stages, ``F`` (7, 2n) <- the coefficients of the interpolating
+    polynomial, ``it.work[WORK_V_START]`` <- the integration variables at the start. The
+    polynomial is in the integration variables: ``(q, qd)``, or for the exponential variant
+    the RK variables ``(v_q, v_z)``, whose extra stages are evaluated and mapped like the
+    others (their phi functions in ``tab[0:3]``, ``tab`` (4, 4, n)); :func:`_dense_state`
+    maps a point back.
     Three right-hand-side evaluations; returns False if D(q) was not positive definite at
     one of them.
     """
@@ -805,10 +814,12 @@ def _dense_prepare(t, h, dyn, law, IF, it, F, tab):
     K = it.stages
     n2 = x.shape[0]
     n = n2 // 2
-    ytmp = it.stage_input
-    ys = it.stage_state
-    v0 = it.v_start
-    dv = it.v_new
+    W = it.work
+    ytmp = W[WORK_STAGE_INPUT]
+    ys = W[WORK_STAGE_STATE]
+    v0 = W[WORK_V_START]
+    dv = W[WORK_V_NEW]
+    fnew = W[WORK_F_NEW]
     cz = dyn.scratch.exponential_work
     ok = True
     if IF is not None and IF.enabled:
@@ -836,10 +847,10 @@ def _dense_prepare(t, h, dyn, law, IF, it, F, tab):
         for i in range(n2):
             ytmp[i] = v0[i] + dv[i]
         _if_state(ytmp, cz, IF.phi_table[_NST], IF.modes, ys)
-        _if_stage(it.f_new, cz, IF.lam, IF.phi_table[_NST], IF.modes, IF.modes_inverse, K[_NST])
+        _if_stage(fnew, cz, IF.lam, IF.phi_table[_NST], IF.modes, IF.modes_inverse, K[_NST])
     else:
         for i in range(n2):
-            K[_NST, i] = it.f_new[i]
+            K[_NST, i] = fnew[i]
     for s in range(3):
         row = _NST + 1 + s
         tau = _C_EXTRA[s] * h
@@ -885,8 +896,8 @@ def _dense_state(theta, h, dyn, IF, it, F, tab, y):
     :func:`_dense_prepare` prepared (scipy's ``Dop853DenseOutput``; the exponential variant
     maps the interpolated RK variables with the phi functions at ``theta h``, in ``tab[3]``)."""
     n2 = y.shape[0]
-    v0 = it.v_start
-    vt = it.error_3
+    v0 = it.work[WORK_V_START]
+    vt = it.work[WORK_ERROR_3]
     for i in range(n2):
         acc = 0.0
         for r in range(6, -1, -1):
@@ -947,8 +958,8 @@ def _advance(t0, span, restart, dyn, law, IF, it, dense):
     finfo = it.failure_time
     n2 = x.shape[0]
     n = n2 // 2
-    xnew = it.x_new
-    fnew = it.f_new
+    xnew = it.work[WORK_X_NEW]
+    fnew = it.work[WORK_F_NEW]
     tau = 0.0
     if span <= 0.0:
         return STATUS_OK
@@ -1011,7 +1022,7 @@ def _advance(t0, span, restart, dyn, law, IF, it, dense):
                     o = dense[2] + j_out
                     y = out.x[o]
                     _dense_state((j_out * sub - tau) / h_try, h_try, dyn, IF, it, dense[3], dense[4], y)
-                    fo = it.error_5
+                    fo = it.work[WORK_ERROR_5]
                     ok = _rhs(t0 + j_out * sub, y, dyn, law, fo)
                     stats[0] += 1
                     if not ok:
@@ -1091,17 +1102,10 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
     ``D(q_k)`` and ``c + g`` (then equal to the plant's).
     """
     q_des = loop.q_desired
-    qdd_des = loop.qdd_desired
-    num = loop.num
-    den = loop.den
-    qres = loop.q_resolution
-    Vmax = loop.V_max
     Ts = loop.Ts
     t_end = loop.t_end
     n_samples = loop.n_samples
     n_dense = loop.points_per_interval
-    delay = loop.delay
-    C = loop.model
     P = dyn.plant
     S = dyn.scratch
     Vh = dyn.V
@@ -1109,20 +1113,12 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
     f = it.f
     info = it.failure
     finfo = it.failure_time
-    E = ctrl.errors
-    W = ctrl.outputs
-    qprev = ctrl.q_previous
-    Vline = ctrl.V_line
-    Sline = ctrl.saturated_line
-    Iline = ctrl.index_line
     n = q_des.shape[1]
-    m = num.shape[1]
     M = S.inertia
     b = S.bias
-    v = S.v
-    u = S.u
-    qm = S.q_measured
-    qde = S.qd_estimate
+    q = S.q
+    qd = S.qd
+    Vold = S.V_previous
     # scratch of the dense output: its polynomial and the phi functions at its nodes
     F_dense = np.zeros((7, 2 * n))
     phi_dense = np.zeros((4, 4, n))
@@ -1138,98 +1134,16 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
         # the ABA, which leaves them alone; the restart, the reuse branch and the exponential
         # integrator need them
         for i in range(n):
-            S.q[i] = x[i]
-            S.qd[i] = x[n + i]
-        if not _plant_factor(P, S):
+            q[i] = x[i]
+            qd[i] = x[n + i]
+        if not _plant_factor(P, q, qd, M, b, S.inertia_diagonal):
             info[0] = STATUS_NOT_PD
             info[1] = -1
             info[2] = k
             info[3] = k * n_dense
             finfo[0] = tk
             return STATUS_NOT_PD
-        # ---- measurement
-        for i in range(n):
-            if qres[i] > 0.0:
-                qm[i] = qres[i] * np.floor(x[i] / qres[i])
-            else:
-                qm[i] = x[i]
-            if loop.velocity_mode == 0:
-                qde[i] = x[n + i]
-            elif k == 0:
-                qde[i] = ctrl.qd_initial[i]
-            else:
-                qde[i] = (qm[i] - qprev[i]) / Ts
-        # ---- compensator D(z) on e_k (direct form I)
-        for i in range(n):
-            e = q_des[k, i] - qm[i]
-            for j in range(m - 1, 0, -1):
-                E[i, j] = E[i, j - 1]
-            E[i, 0] = e
-            w = 0.0
-            for j in range(m):
-                w += num[i, j] * E[i, j]
-            for j in range(1, m):
-                w -= den[i, j] * W[i, j - 1]
-            if m > 1:
-                for j in range(m - 2, 0, -1):
-                    W[i, j] = W[i, j - 1]
-                W[i, 0] = w
-            v[i] = qdd_des[k, i] + w
-            rec.q_measured[k, i] = qm[i]
-            rec.qd_estimate[k, i] = qde[i]
-            rec.error[k, i] = e
-            rec.compensator_output[k, i] = w
-            rec.v[k, i] = v[i]
-            qprev[i] = qm[i]
-        # ---- inner loop with the controller's model
-        if loop.reuse_plant_factor and k > 0:
-            Dd = S.inertia_diagonal
-            Dmc = C.reflected_damping
-            for i in range(n):
-                acc = b[i] + Dmc[i] * qde[i]
-                for j in range(n):
-                    if i == j:
-                        acc += Dd[i] * v[j]
-                    elif i < j:
-                        acc += M[i, j] * v[j]
-                    else:
-                        acc += M[j, i] * v[j]
-                u[i] = acc
-        else:
-            _model_torque(C, qm, qde, v, S.model_inertia, S.model_bias, u)
-        gc = C.voltage_gain
-        Vks = rec.V
-        Sats = rec.saturated
-        for i in range(n):
-            rec.u[k, i] = u[i]
-            vc = u[i] / gc[i]
-            rec.V_command[k, i] = vc
-            sat = abs(vc) > Vmax[i]
-            if loop.saturate:
-                if vc > Vmax[i]:
-                    vc = Vmax[i]
-                elif vc < -Vmax[i]:
-                    vc = -Vmax[i]
-            Vks[k, i] = vc
-            Sats[k, i] = sat
-        # ---- delay line
-        Vold = S.V_previous
-        for i in range(n):
-            Vold[i] = Vh[i]
-        if delay == 0:
-            for i in range(n):
-                Vh[i] = Vks[k, i]
-            rec.applied_index[k] = k
-        else:
-            slot = k % delay
-            rec.applied_index[k] = Iline[slot]
-            for i in range(n):
-                Vh[i] = Vline[slot, i]
-                Vline[slot, i] = Vks[k, i]
-                Sline[slot, i] = Sats[k, i]
-            Iline[slot] = k
-        for i in range(n):
-            rec.V_applied[k, i] = Vh[i]
+        _controller_sample(k, x, loop, ctrl, S, rec, Vh)
         # ---- plant over [t_k, t_k+1] with the held voltage
         if k > 0:
             dq = S.qdd
@@ -1276,16 +1190,150 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
     return STATUS_OK
 
 
+@numba.njit(cache=True)
+def _controller_sample(k, x, loop, ctrl, S, rec, Vh):
+    """Sample ``k`` of the digital controller: measure ``x``, run ``D(z)`` and the inner loop,
+    saturate, push the command through the delay line; ``Vh`` (n,) <- the applied voltage.
+
+    Shared by :func:`digital_run` and :func:`dfl.simulate.electric.digital_run_electric`.
+    ``x`` the plant state at ``t_k`` (its first ``2n`` entries ``(q, qd)``); ``loop`` a
+    :class:`DigitalLoop`, ``ctrl`` a :class:`ControllerState` (updated), ``S`` a
+    :class:`Scratch` (``S.inertia``, ``.inertia_diagonal``, ``.bias``: the plant's ``D(q_k)``
+    and ``c + g`` when ``loop.reuse_plant_factor``; ``S.V_previous`` <- the voltage held
+    before), ``rec`` a :class:`SampleRecord` (row ``k`` written).
+    """
+    q_des = loop.q_desired
+    qdd_des = loop.qdd_desired
+    num = loop.num
+    den = loop.den
+    qres = loop.q_resolution
+    Vmax = loop.V_max
+    Ts = loop.Ts
+    delay = loop.delay
+    C = loop.model
+    E = ctrl.errors
+    W = ctrl.outputs
+    qprev = ctrl.q_previous
+    Vline = ctrl.V_line
+    Sline = ctrl.saturated_line
+    Iline = ctrl.index_line
+    qd0 = ctrl.qd_initial
+    n = q_des.shape[1]
+    m = num.shape[1]
+    M = S.inertia
+    b = S.bias
+    v = S.v
+    u = S.u
+    qm = S.q_measured
+    qde = S.qd_estimate
+    velocity_mode = loop.velocity_mode
+    Qm = rec.q_measured
+    Qde = rec.qd_estimate
+    Es = rec.error
+    Ws = rec.compensator_output
+    Vv = rec.v
+    Us = rec.u
+    Vcs = rec.V_command
+    Vks = rec.V
+    Sats = rec.saturated
+    Vas = rec.V_applied
+    Aidx = rec.applied_index
+    # ---- measurement
+    for i in range(n):
+        if qres[i] > 0.0:
+            qm[i] = qres[i] * np.floor(x[i] / qres[i])
+        else:
+            qm[i] = x[i]
+        if velocity_mode == 0:
+            qde[i] = x[n + i]
+        elif k == 0:
+            qde[i] = qd0[i]
+        else:
+            qde[i] = (qm[i] - qprev[i]) / Ts
+    # ---- compensator D(z) on e_k (direct form I)
+    for i in range(n):
+        e = q_des[k, i] - qm[i]
+        for j in range(m - 1, 0, -1):
+            E[i, j] = E[i, j - 1]
+        E[i, 0] = e
+        w = 0.0
+        for j in range(m):
+            w += num[i, j] * E[i, j]
+        for j in range(1, m):
+            w -= den[i, j] * W[i, j - 1]
+        if m > 1:
+            for j in range(m - 2, 0, -1):
+                W[i, j] = W[i, j - 1]
+            W[i, 0] = w
+        v[i] = qdd_des[k, i] + w
+        Qm[k, i] = qm[i]
+        Qde[k, i] = qde[i]
+        Es[k, i] = e
+        Ws[k, i] = w
+        Vv[k, i] = v[i]
+        qprev[i] = qm[i]
+    # ---- inner loop with the controller's model
+    if loop.reuse_plant_factor and k > 0:
+        Dd = S.inertia_diagonal
+        Dmc = C.reflected_damping
+        for i in range(n):
+            acc = b[i] + Dmc[i] * qde[i]
+            for j in range(n):
+                if i == j:
+                    acc += Dd[i] * v[j]
+                elif i < j:
+                    acc += M[i, j] * v[j]
+                else:
+                    acc += M[j, i] * v[j]
+            u[i] = acc
+    else:
+        _model_torque(C, qm, qde, v, S.model_inertia, S.model_bias, u)
+    gc = C.voltage_gain
+    for i in range(n):
+        Us[k, i] = u[i]
+        vc = u[i] / gc[i]
+        Vcs[k, i] = vc
+        sat = abs(vc) > Vmax[i]
+        if loop.saturate:
+            if vc > Vmax[i]:
+                vc = Vmax[i]
+            elif vc < -Vmax[i]:
+                vc = -Vmax[i]
+        Vks[k, i] = vc
+        Sats[k, i] = sat
+    # ---- delay line
+    Vold = S.V_previous
+    for i in range(n):
+        Vold[i] = Vh[i]
+    if delay == 0:
+        for i in range(n):
+            Vh[i] = Vks[k, i]
+        Aidx[k] = k
+    else:
+        slot = k % delay
+        Aidx[k] = Iline[slot]
+        for i in range(n):
+            Vh[i] = Vline[slot, i]
+            Vline[slot, i] = Vks[k, i]
+            Sline[slot, i] = Sats[k, i]
+        Iline[slot] = k
+    for i in range(n):
+        Vas[k, i] = Vh[i]
+
+
 @numba.njit(cache=True, inline="always")
 def _record_output(out, o, t, x, f, V, k):
     """Output point ``o`` of the digital loop: time, state, ``qdd`` (from ``f``), held voltage, sample."""
     n = V.shape[0]
+    X = out.x
+    QDD = out.qdd
+    Vo = out.V
     out.t[o] = t
     for i in range(2 * n):
-        out.x[o, i] = x[i]
+        X[o, i] = x[i]
     for i in range(n):
-        out.qdd[o, i] = f[n + i]
-        out.V[o, i] = V[i]
+        QDD[o, i] = f[n + i]
+        Vo[o, i] = V[i]
     out.sample[o] = k
 
 
@@ -1356,7 +1404,7 @@ def integrate_held(t0, t1, dyn, it, IF):
         for i in range(n):
             S.q[i] = x[i]
             S.qd[i] = x[n + i]
-        if not _plant_factor(dyn.plant, S):
+        if not _plant_factor(dyn.plant, S.q, S.qd, S.inertia, S.bias, S.inertia_diagonal):
             it.failure[0] = STATUS_NOT_PD
             it.failure[1] = -1
             it.failure_time[0] = t0
@@ -1370,14 +1418,15 @@ def _sources() -> tuple:
     from pathlib import Path
 
     from ..models import compiled
-    from . import _dop853_tableau
+    from . import _dop853_tableau, bundles
 
-    return (Path(__file__), Path(_dop853_tableau.__file__), *compiled.SOURCES)
+    return (Path(__file__), Path(_dop853_tableau.__file__), Path(bundles.__file__), *compiled.SOURCES)
 
 
 #: The source files the compiled kernels depend on: this module, the DOP853 tableau (compiled
-#: in as constants) and the rigid-body code (:data:`dfl.models.compiled.SOURCES`). A change of
-#: any drops the numba cache of every module that compiles against the kernels.
+#: in as constants), the bundles (the machine code reads their fields by position and the
+#: ``WORK_*`` rows as constants) and the rigid-body code (:data:`dfl.models.compiled.SOURCES`).
+#: A change of any drops the numba cache of every module that compiles against the kernels.
 SOURCES = _sources()
 
 
