@@ -160,9 +160,19 @@ def _bias_and_inertia(A, q, qd, b, M):
     _joint_rotations(A.placement_rotation, A.axis, q, work)
     _rnea_core(A.parent, A.placement_translation, A.axis, A.mass, A.com, A.inertia_com, A.gravity, work, q, qd, q,
                True, False, b)
+    _inertia_from_rotations(A, M)
+
+
+@numba.njit(cache=True, inline="always")
+def _inertia_from_rotations(A, M):
+    """``M <- M(q)`` (rigid arm) by CRBA, the joint rotations for ``q`` already in ``A.work[:, 0:9]``.
+
+    The CRBA writes every workspace column it reads besides the rotations, so ``M`` does not
+    depend on what ran before (an RNEA or not).
+    """
     if not _is_serial(A.parent):
         _zero_unrelated(A.parent, M, 0)
-    _crba_core(A.parent, A.placement_translation, A.axis, A.mass, A.com, A.inertia_com, work, M, 0)
+    _crba_core(A.parent, A.placement_translation, A.axis, A.mass, A.com, A.inertia_com, A.work, M, 0)
 
 
 @numba.njit(cache=True)
@@ -230,9 +240,28 @@ def _plant_factor(P, q, qd, M, b, ddiag):
     Cholesky factor; ``ddiag`` (n,) <- the diagonal of ``D(q)``; ``b`` (n,) <- ``c(q, qd) +
     g(q)`` (rigid arm). The loops pass ``Scratch.inertia``, ``.bias``, ``.inertia_diagonal``.
     """
-    n = q.shape[0]
     _bias_and_inertia(_chain(P), q, qd, b, M)
-    Jr = P.reflected_inertia
+    return _factor_inertia(P.reflected_inertia, M, ddiag)
+
+
+@numba.njit(cache=True)
+def _plant_inertia_factor(P, q, M, ddiag):
+    """:func:`_plant_factor` without ``c + g`` (its RNEA): ``M``, ``ddiag`` as there, the same bits.
+
+    For the loops that only need ``D(q)`` (the restart, the exponential integrator), not the
+    bias (``loop.reuse_plant_factor`` False); ``Scratch.bias`` is left alone.
+    """
+    A = _chain(P)
+    _joint_rotations(A.placement_rotation, A.axis, q, A.work)
+    _inertia_from_rotations(A, M)
+    return _factor_inertia(P.reflected_inertia, M, ddiag)
+
+
+@numba.njit(cache=True, inline="always")
+def _factor_inertia(Jr, M, ddiag):
+    """``D = M + diag(Jr)`` into ``M``'s upper triangle, its lower Cholesky factor below (diagonal
+    included), ``ddiag`` <- ``diag(D)``; returns False if ``D`` is not positive definite."""
+    n = Jr.shape[0]
     for i in range(n):
         M[i, i] += Jr[i]
         ddiag[i] = M[i, i]
@@ -1136,7 +1165,11 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
         for i in range(n):
             q[i] = x[i]
             qd[i] = x[n + i]
-        if not _plant_factor(P, q, qd, M, b, S.inertia_diagonal):
+        if loop.reuse_plant_factor:
+            pd = _plant_factor(P, q, qd, M, b, S.inertia_diagonal)
+        else:
+            pd = _plant_inertia_factor(P, q, M, S.inertia_diagonal)
+        if not pd:
             info[0] = STATUS_NOT_PD
             info[1] = -1
             info[2] = k
@@ -1404,7 +1437,7 @@ def integrate_held(t0, t1, dyn, it, IF):
         for i in range(n):
             S.q[i] = x[i]
             S.qd[i] = x[n + i]
-        if not _plant_factor(dyn.plant, S.q, S.qd, S.inertia, S.bias, S.inertia_diagonal):
+        if not _plant_inertia_factor(dyn.plant, S.q, S.inertia, S.inertia_diagonal):
             it.failure[0] = STATUS_NOT_PD
             it.failure[1] = -1
             it.failure_time[0] = t0
