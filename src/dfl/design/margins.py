@@ -76,6 +76,21 @@ def _shift_to_one(p) -> np.ndarray:
     return q
 
 
+def _taylor_at_one(p) -> np.ndarray:
+    """:func:`_shift_to_one` with each coefficient within its rounding error set to exactly 0.
+
+    ``q_k`` is a sum of ``|p_j|``-weighted terms; its rounding error (the shift's
+    additions and the rounding the products that built ``p`` carry) stays below
+    ``len(p) eps Q_k``, ``Q = _shift_to_one(|p|)``. A coefficient below that is zero
+    within rounding and is made exactly zero: ``(z - 1)^2 (z - c)`` multiplied out in
+    floats has ``p(1) ~ eps``, not 0, i.e. poles ``1e-8`` off ``z = 1``, which at
+    ``omega Ts = 5e-5`` already move ``|L|`` by 1e-4 and make spurious crossovers.
+    """
+    q = _shift_to_one(p)
+    q[np.abs(q) <= len(q) * np.finfo(float).eps * _shift_to_one(np.abs(np.asarray(p, dtype=float)))] = 0.0
+    return q
+
+
 def _circle_angles(p, shift: float = 0.0) -> np.ndarray:
     """Angles in [0, pi] of the roots on the unit circle of ``p(z - shift)`` (``p`` in
     the variable ``w = z - shift``). With a shift the small trailing coefficients are
@@ -156,7 +171,7 @@ def discrete_margins(num, den, Ts: float) -> LoopMargins:
     # evaluated directly loses its value (~theta^2 for a double pole) to
     # cancellation once omega Ts is small, and the roots near 1 of the
     # crossover polynomials lose theirs the same way.
-    NS, DS = _shift_to_one(N), _shift_to_one(D)
+    NS, DS = _taylor_at_one(N), _taylor_at_one(D)
 
     def ND(theta):
         if theta < _NEAR_ONE_RAD:
@@ -197,7 +212,7 @@ def discrete_margins(num, den, Ts: float) -> LoopMargins:
         """Crossover angles: roots on the circle of p_of(N, Nr, D, Dr) in z, and in w
         near z = 1 (Taylor shift of each factor before the products)."""
         far = _circle_angles(p_of(N, N[::-1], D, D[::-1]))
-        near = _circle_angles(p_of(NS, _shift_to_one(N[::-1]), DS, _shift_to_one(D[::-1])), shift=1.0)
+        near = _circle_angles(p_of(NS, _taylor_at_one(N[::-1]), DS, _taylor_at_one(D[::-1])), shift=1.0)
         # both are accurate around _NEAR_ONE_RAD: take each side with an overlap, then
         # merge the roots found twice (a root on the boundary must not fall between them)
         both = np.sort(np.concatenate([far[far >= 0.8 * _NEAR_ONE_RAD], near[near < 1.25 * _NEAR_ONE_RAD]]))

@@ -1,0 +1,155 @@
+"""discrete_margins on loops whose margins are known in closed form, and its root helpers.
+
+Each loop here is small enough that its crossing gains and angles follow by hand from
+``1 + k L(z) = 0`` on ``|z| = 1``; the filtered-Tustin loops are checked against a
+bracketing root finder on ``L`` evaluated without the margin code's polynomials.
+"""
+
+import dataclasses
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from dfl.design import analyze_loop, discrete_margins, discretize_pd, gains_direct, lqr_gains
+from dfl.design.margins import _circle_angles, _taylor_at_one
+
+from .test_stability import _reference_margins
+
+EPS = np.finfo(float).eps
+
+
+def test_loop_margins_are_frozen():
+    m = discrete_margins([0.25], [1.0, -0.5, 0.0], 0.1)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        m.gain_margin = 2.0  # type: ignore[misc]
+
+
+# ------------------------------------------------------------------ _circle_angles
+def test_circle_angles_of_constants_and_of_a_linear_factor():
+    # a constant has no roots; z + 1 has its root at z = -1 (angle pi), z - 0.5 none on the circle
+    assert _circle_angles([0.0]).size == 0 and _circle_angles([3.0]).size == 0
+    assert _circle_angles([3.0], shift=1.0).size == 0 and _circle_angles([0.0, 0.0], shift=1.0).size == 0
+    np.testing.assert_allclose(_circle_angles([1.0, 1.0]), [np.pi], rtol=0, atol=1e-12)  # rounded to 12 digits
+    assert _circle_angles([1.0, -0.5]).size == 0
+
+
+@pytest.mark.parametrize("residue", [1e-15, 1e-14, 5e-14])
+def test_circle_angles_in_w_drop_only_a_leading_rounding_residue(residue):
+    # a polynomial in w = z - 1 with roots at expm1(+-j 1e-5), expm1(+-j 0.1) (on the circle)
+    # and -0.5 (z = 0.5): a leading coefficient residue * max|p| is rounding, not a root
+    w = np.concatenate([np.expm1(1j * np.array([1e-5, -1e-5, 0.1, -0.1])), [-0.5]])
+    p = np.real(np.poly(w))
+    ref = _circle_angles(p, shift=1.0)
+    np.testing.assert_allclose(ref, [1e-5, 0.1], rtol=1e-9)
+    np.testing.assert_array_equal(_circle_angles(np.concatenate([[residue * np.max(np.abs(p))], p]), shift=1.0), ref)
+
+
+def test_taylor_coefficients_at_one_keep_exact_zeros_and_real_small_ones():
+    # (z - 1)^2 (z - c) multiplied out in floats: p(1) and p'(1) are rounding (~eps), the
+    # Taylor coefficients in w = z - 1 are exactly [1, 3 - ... , 1 - c, 0, 0] -> w^2 (w + 1 - c)
+    c = 0.9984570146142185
+    p = np.polymul([1.0, -2.0, 1.0], [1.0, -c])
+    q = _taylor_at_one(p)
+    assert q[-1] == 0.0 and q[-2] == 0.0
+    np.testing.assert_allclose(q[:2], [1.0, 1.0 - c], rtol=1e-12)
+    # a genuine double pole 1.5e-6 inside the circle: p(1) = 2.25e-12 is 2500 eps, kept, equal to the
+    # exact sum of the float coefficients within the shift's own rounding (3 eps sum|p_i|)
+    a = 1 - 1.5e-6
+    p = np.poly([a, a])
+    q = _taylor_at_one(p)
+    exact = float(sum(Fraction(float(x)) for x in p))
+    assert exact > 1e-12 and abs(q[-1] - exact) <= 3 * EPS * np.sum(np.abs(p))
+    assert q[-2] == pytest.approx(2 * (1 - a), rel=1e-9) and q[0] == 1.0
+
+
+# ------------------------------------------------------------- loops by hand
+def test_no_phase_crossover_gives_the_documented_defaults():
+    # L = 1e-6 z/(z - 0.5): |L| << 1 and |angle L| < 90 deg everywhere
+    m = discrete_margins([1e-6, 0.0], [1.0, -0.5], 0.01)
+    assert np.isinf(m.gain_margin) and np.isinf(m.gain_margin_upper) and m.gain_margin_lower == 0.0
+    assert np.isnan(m.phase_crossover_rad_s) and np.isnan(m.crossover_rad_s)
+
+
+def test_a_loop_on_the_stability_boundary():
+    # L = 2/(z - 1): L(-1) = -1 exactly, so the crossing gain at the Nyquist frequency is 1,
+    # neither > 1 (upper) nor < 1 (lower); |L| = 1/sin(theta/2) = 1 only at theta = pi: PM 0 there
+    Ts = 0.1
+    m = discrete_margins([2.0], [1.0, -1.0], Ts)
+    assert m.gain_margin == 1.0 and np.isinf(m.gain_margin_upper) and m.gain_margin_lower == 0.0
+    assert m.phase_crossover_rad_s == pytest.approx(np.pi / Ts, rel=1e-15)
+    assert m.crossover_rad_s == pytest.approx(np.pi / Ts, rel=1e-12)
+    assert m.phase_margin_deg == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_gain_touching_one_at_dc_only_is_no_crossover():
+    # L = 0.5/(z - 0.5): |L| = 0.5/sqrt(1.25 - cos theta) <= 1, = 1 only at theta = 0 (omega = 0,
+    # no crossover frequency); L(-1) = -1/3: gain margin 3 at pi/Ts
+    m = discrete_margins([0.5], [1.0, -0.5], 0.1)
+    assert np.isinf(m.phase_margin_deg) and np.isnan(m.crossover_rad_s) and np.isinf(m.delay_margin_s)
+    assert m.gain_margin == pytest.approx(3.0, rel=1e-15) and m.phase_crossover_rad_s == pytest.approx(10 * np.pi)
+
+
+def test_a_double_pole_just_inside_the_circle_keeps_its_small_crossing_gain():
+    # L = 10/(z - a)^2, a = 1 - 1.5e-6 (1.5e-6 inside: not "on the circle", whose tolerance is 1e-6):
+    # 1 + g L = 0 -> z = a +- j sqrt(10 g), |z| = 1 at g = (1 - a^2)/10, angle atan(sqrt(1 - a^2)/a)
+    a = 1 - 1.5e-6
+    m = discrete_margins([10.0], np.poly([a, a]), 0.1)
+    g = (1 - a * a) / 10
+    assert g < 1e-6  # below POLE_CROSSING_GAIN: kept only because no pole is on the circle
+    assert m.gain_margin == pytest.approx(g, rel=1e-9) and m.gain_margin_lower == pytest.approx(g, rel=1e-9)
+    assert m.phase_crossover_rad_s == pytest.approx(np.arctan(np.sqrt(1 - a * a) / a) / 0.1, rel=1e-9)
+
+
+@pytest.mark.parametrize("one_minus_a, kept", [(7e-7, False), (1.4e-6, True), (1e-3, True)])
+def test_crossing_gains_beside_a_pole_on_the_circle(one_minus_a, kept):
+    # L = 1/((z - 1)(z - a)): 1 + g L = 0 -> z^2 - (1 + a) z + a + g, a complex pair with
+    # |z|^2 = a + g = 1 at g = 1 - a and cos theta = (1 + a)/2, i.e. theta = 2 asin(sqrt(1 - a)/2).
+    # Beside the pole at z = 1 a crossing gain below POLE_CROSSING_GAIN (1e-6) is discarded.
+    a = 1.0 - one_minus_a
+    m = discrete_margins([1.0], np.poly([1.0, a]), 0.1)
+    if not kept:
+        assert np.isinf(m.gain_margin) and m.gain_margin_lower == 0.0 and np.isnan(m.phase_crossover_rad_s)
+        return
+    g = 1.0 - a
+    assert m.gain_margin == pytest.approx(g, rel=1e-9) and m.gain_margin_lower == pytest.approx(g, rel=1e-9)
+    assert np.isinf(m.gain_margin_upper)
+    assert m.phase_crossover_rad_s == pytest.approx(2 * np.arcsin(np.sqrt(g) / 2) / 0.1, rel=1e-9)
+
+
+# ---------------------------------------------- filtered Tustin at small omega Ts
+def _filtered_loop(c, Ts, d):
+    """L(e^{j theta}) with the controller's own coefficients evaluated at z and the plant
+    written in w = expm1(j theta): h (z + 1)/w^2 z^-d."""
+    num, den = np.asarray(c.num[0], float), np.asarray(c.den[0], float)
+    h = 0.5 * Ts * Ts
+
+    def L(th):
+        z, w = np.exp(1j * th), np.expm1(1j * th)
+        return np.polyval(num, z) / np.polyval(den, z) * h * (z + 1) / (w * w * z**d)
+    return L
+
+
+@pytest.mark.parametrize("Ts", [1e-3, 1e-4, 1e-5, 3e-6])
+@pytest.mark.parametrize("d", [0, 2])
+@pytest.mark.parametrize("gains", ["small", "paper"])
+def test_filtered_tustin_margins_at_small_omega_ts_match_an_independent_root_finder(gains, d, Ts):
+    # (z - 1)^2 (z - c) multiplied out in floats has p(1) ~ eps: before the Taylor coefficients'
+    # rounding was cut to 0, its poles sat 1e-8 off z = 1, the crossover was 2e-7 off at Ts = 1e-4
+    # and at Ts = 1e-5 a spurious phase crossover gave gain margin 0.0019 for a loop with 3.3e4
+    g = gains_direct(7.69, 4.98, n_joints=1) if gains == "small" else lqr_gains()
+    c = discretize_pd(g, Ts, "filtered_tustin")
+    a = analyze_loop(c, 0, d)
+    wc, pm, dm, gms = _reference_margins(_filtered_loop(c, Ts, d), Ts)
+    # the controller's coefficients carry eps of rounding; evaluated near z = 1 their sum is
+    # what is left: condition sum|p_i| / |p(1)| for numerator and denominator
+    num, den = np.asarray(c.num[0], float), np.asarray(c.den[0], float)
+    cond = np.sum(np.abs(num)) / abs(np.sum(num)) + np.sum(np.abs(den)) / abs(np.sum(den))
+    rel = max(1e-12, 50 * EPS * cond)
+    m = a.margins
+    assert m.crossover_rad_s == pytest.approx(wc, rel=rel)
+    assert m.phase_margin_deg == pytest.approx(pm, rel=rel)
+    assert m.delay_margin_s == pytest.approx(dm, rel=rel)
+    k_ref, th_ref = min(gms, key=lambda kw: abs(np.log(kw[0])))
+    assert m.gain_margin == pytest.approx(k_ref, rel=max(rel, 1e-11))
+    assert m.phase_crossover_rad_s == pytest.approx(th_ref / Ts, rel=max(rel, 1e-11))
