@@ -97,7 +97,8 @@ def test_a_double_pole_just_inside_the_circle_keeps_its_small_crossing_gain():
     m = discrete_margins([10.0], np.poly([a, a]), 0.1)
     g = (1 - a * a) / 10
     assert g < 1e-6  # below POLE_CROSSING_GAIN: kept only because no pole is on the circle
-    assert m.gain_margin == pytest.approx(g, rel=1e-9) and m.gain_margin_lower == pytest.approx(g, rel=1e-9)
+    assert m.gain_margin == pytest.approx(g, rel=1e-9, abs=0)
+    assert m.gain_margin_lower == pytest.approx(g, rel=1e-9, abs=0)
     assert m.phase_crossover_rad_s == pytest.approx(np.arctan(np.sqrt(1 - a * a) / a) / 0.1, rel=1e-9)
 
 
@@ -112,7 +113,8 @@ def test_crossing_gains_beside_a_pole_on_the_circle(one_minus_a, kept):
         assert np.isinf(m.gain_margin) and m.gain_margin_lower == 0.0 and np.isnan(m.phase_crossover_rad_s)
         return
     g = 1.0 - a
-    assert m.gain_margin == pytest.approx(g, rel=1e-9) and m.gain_margin_lower == pytest.approx(g, rel=1e-9)
+    assert m.gain_margin == pytest.approx(g, rel=1e-9, abs=0)
+    assert m.gain_margin_lower == pytest.approx(g, rel=1e-9, abs=0)
     assert np.isinf(m.gain_margin_upper)
     assert m.phase_crossover_rad_s == pytest.approx(2 * np.arcsin(np.sqrt(g) / 2) / 0.1, rel=1e-9)
 

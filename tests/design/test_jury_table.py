@@ -1,0 +1,102 @@
+"""The exact refinement of the Jury test (_jury_exact_margins) against a second computation.
+
+The second computation builds Ogata's table in exact rationals without any rescaling and
+takes each margin's derivatives by an exact finite difference (a step of 2^-200 in one
+coefficient); the margins and their first-order rounding errors of the refinement are
+scaled per level, so what is compared is the sign of each margin and the ratio
+error / margin, which any positive scaling of a level leaves unchanged.
+"""
+
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from dfl.design import jury
+from dfl.design.jury_table import _jury_exact_margins
+
+EPS = Fraction(float(np.finfo(float).eps))
+
+
+def _levels(a):
+    """Table margins |t_(m-1)| - |t_0| level by level, and the (t_(m-1), t_0) pairs, exact."""
+    s, out = list(a), []
+    m = len(a) - 1
+    while m > 2:
+        t = [s[m] * s[k + 1] - s[m - 1 - k] * s[0] for k in range(m)]
+        out.append((t[m - 1], t[0]))
+        s, m = t, m - 1
+    return out
+
+
+def _reference(poly):
+    """(margins, errors) of every Jury condition of the float coefficients ``poly`` (a0 > 0)."""
+    a = [Fraction(float(v)) for v in poly]
+    n = len(a) - 1
+    absa = [abs(v) for v in a]
+    p1 = sum(a)
+    pm1 = sum(v if (n - j) % 2 == 0 else -v for j, v in enumerate(a))
+    margins = [a[0] - absa[n], p1, (-1) ** n * pm1]
+    errs = [EPS * max(absa), EPS * sum(absa), EPS * sum(absa)]
+    base = _levels(a)
+    step = Fraction(1, 2**200)
+    sens = [Fraction(0)] * len(base)
+    for j in range(n + 1):
+        if a[j] == 0:
+            continue
+        b = list(a)
+        b[j] += step
+        for i, ((hi, lo), (hi2, lo2)) in enumerate(zip(base, _levels(b))):
+            dhi, dlo = (hi2 - hi) / step, (lo2 - lo) / step
+            if hi == 0 or lo == 0:  # |x| at x = 0 contributes |dx|
+                d = abs(dhi) + abs(dlo)
+            else:
+                d = abs((1 if hi > 0 else -1) * dhi - (1 if lo > 0 else -1) * dlo)
+            sens[i] += absa[j] * d
+    margins += [abs(hi) - abs(lo) for hi, lo in base]
+    errs += [EPS * s for s in sens]
+    return margins, errs
+
+
+POLYS = {
+    "stable quartic (Ogata)": [1.0, -1.2, 0.07, 0.3, -0.08],
+    "stable sextic": np.real(np.poly([0.5, 0.8j, -0.8j, 0.6j, -0.6j, 0.1])),
+    "unstable quintic": np.real(np.poly([1.05, 0.2, -0.4, 0.3 + 0.5j, 0.3 - 0.5j])),
+    # a level entry exactly 0, with derivatives of both signs (|x| at 0 contributes |dx|)
+    "first level t0 = 0": [1.0, -2.0, 3.0, -4.0, 2.0],       # a4 a1 - a3 a0 = -4 + 4
+    "first level t0 = 0, same signs": [1.0, 2.0, 3.0, 4.0, 2.0],
+    "first level t(m-1) = 0": [1.0, -0.5, 0.3, 0.2, 1.0],    # a4^2 - a0^2 = 0
+    "odd coefficients": [3.0, -1.7, 0.4, 0.9, -0.35, 0.11],
+}
+
+
+@pytest.mark.parametrize("name", list(POLYS))
+def test_exact_margins_have_the_signs_and_relative_errors_of_a_second_computation(name):
+    poly = np.asarray(POLYS[name], float)
+    margins, errs = _jury_exact_margins(poly)
+    ref_m, ref_e = _reference(poly)
+    n = poly.size - 1
+    assert len(margins) == len(errs) == len(ref_m) == 3 + max(0, n - 2)
+    for i, (mg, er, rm, re) in enumerate(zip(margins, errs, ref_m, ref_e)):
+        assert (mg > 0) == (rm > 0) and (mg == 0) == (rm == 0), i
+        if rm != 0:
+            # the refinement carries the derivatives in floats: 1e-12 of rounding, relative
+            assert float(er / mg) == pytest.approx(float(re / rm), rel=1e-12, abs=0), i
+
+
+def test_a_vanishing_level_makes_every_later_condition_an_exact_equality():
+    # z^5 + 2 z^4 + 3 z^3 + 3 z^2 + 2 z + 1 is palindromic: the first level vanishes identically
+    poly = np.array([1.0, 2.0, 3.0, 3.0, 2.0, 1.0])
+    margins, errs = _jury_exact_margins(poly)
+    assert len(margins) == len(errs) == 3 + 3
+    assert margins[3:] == [0, 0, 0] and errs[3:] == [0, 0, 0]
+    assert margins[0] == 0  # |a5| = a0
+    res = jury(poly)
+    assert not res.stable and res.singular and len(res.conditions) == 6
+
+
+def test_jury_results_compare_by_identity():
+    # eq=False: the fields are arrays (no meaningful ==); results stay hashable
+    p = [1.0, -0.5, 0.06]
+    a, b = jury(p), jury(p)
+    assert a != b and a == a and len({a, b}) == 2
