@@ -56,3 +56,66 @@ def test_a_singular_inertia_matrix_without_a_zero_diagonal_is_refused():
     with pytest.raises(ValueError, match=r"coaxial: the inertia matrix .* is singular \(smallest eigenvalue .* the "
                                          r"motion of joint [23] moves no inertia"):
         Plant(arm, motors)
+
+
+# ------------------------------------------- the check on a given D(q) (mutation survivors)
+class _GivenInertia:
+    """Just what Plant's check reads of an arm: D(q) given as a function, limits, names."""
+
+    def __init__(self, D, limits, names=None):
+        self._D, self.joint_limits, self.joint_names = D, np.asarray(limits, float), names
+        self.n, self.name, self.seen = len(self.joint_limits), "given", []
+
+    def mass_matrix(self, q):
+        self.seen.append(np.array(q))
+        return np.array(self._D(q), float)
+
+
+def _motors(n, Jm=0.0):
+    return Motors(Jm=[Jm] * n, bm=[1e-4] * n, km=[0.05] * n, kb=[0.05] * n, R=[1.2] * n, r=[1 / 80.0] * n,
+                  V_max=[24.0] * n)
+
+
+def test_the_check_is_made_at_the_middle_of_the_limits():
+    arm = _GivenInertia(lambda q: np.eye(3), [(0.0, 1.0), (-np.inf, np.inf), (-2.0, 0.0)])
+    Plant(arm, _motors(3))
+    np.testing.assert_array_equal(arm.seen[0], [0.5, 0.0, -1.0])
+
+
+def test_the_null_motion_names_the_joint_that_dominates_it():
+    # D = [[4, 2, 0], [2, 1, 0], [0, 0, 1]]: null vector (1, -2, 0)/sqrt(5), every diagonal entry >= 1;
+    # joint 2 moves twice as far as joint 1 in it
+    D = np.array([[4.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    limits = [(-1.0, 1.0)] * 3
+    with pytest.raises(ValueError, match=r"smallest eigenvalue \S+ kg\*m\^2 of 5\): the motion of joint 2 "
+                                         r"\(elbow\) moves no inertia; .* rotor inertia Jm of motor 2$"):
+        Plant(_GivenInertia(lambda q: D, limits, ["shoulder", "elbow", "wrist"]), _motors(3))
+    # default names ("joint2") are not repeated in parentheses; a missing name neither
+    for names in (["joint1", "joint2", "joint3"], ["a", ""], None):
+        with pytest.raises(ValueError, match=r"the motion of joint 2 moves no inertia"):
+            Plant(_GivenInertia(lambda q: D, limits, names), _motors(3))
+    # the same null vector with the joints swapped names joint 1
+    P = np.array([[0, 1, 0], [1, 0, 0], [0, 0, 1.0]])
+    with pytest.raises(ValueError, match=r"the motion of joint 1 \(elbow\) moves no inertia"):
+        Plant(_GivenInertia(lambda q: P @ D @ P, limits, ["elbow", "shoulder", "wrist"]), _motors(3))
+
+
+@pytest.mark.parametrize("d2, verdict", [(0.0, "zero"), (3e-13, "zero"), (1e-12, "zero"), (1.5e-12, "ok"),
+                                         (1e-6, "ok")])
+def test_a_diagonal_entry_below_1e_12_of_the_largest_counts_as_zero(d2, verdict):
+    # D = diag(1, d2) with motors without rotors: d2 <= 1e-12 names joint 2 as moving no inertia;
+    # above it D is (badly conditioned but) invertible and the plant builds
+    arm = _GivenInertia(lambda q: np.diag([1.0, d2]), [(-1.0, 1.0)] * 2)
+    if verdict == "ok":
+        assert Plant(arm, _motors(2)).n == 2
+        return
+    with pytest.raises(ValueError, match=r"given: the inertia matrix .* is singular: joint 2 moves no inertia about"):
+        Plant(arm, _motors(2))
+
+
+def test_the_first_joint_without_inertia_is_named():
+    arm = _GivenInertia(lambda q: np.diag([1.0, 0.0, 0.0]), [(-1.0, 1.0)] * 3)
+    with pytest.raises(ValueError, match=r"joint 2 moves no inertia .*give link 2 a mass"):
+        Plant(arm, _motors(3))
+    # rotor inertia alone makes the diagonal nonzero: Jm / r^2 = 1e-4 * 6400
+    assert Plant(_GivenInertia(lambda q: np.diag([1.0, 0.0]), [(-1.0, 1.0)] * 2), _motors(2, Jm=1e-4)).n == 2
