@@ -70,7 +70,7 @@ TESTS = {
     "src/dfl/design/stability.py": _STABILITY_TESTS,
     "src/dfl/design/zplane.py": _STABILITY_TESTS + ["tests/design/test_zplane.py", "tests/design/test_margins.py"],
     "src/dfl/design/jury_table.py": _STABILITY_TESTS + ["tests/design/test_jury_table.py"],
-    "src/dfl/design/hidden_modes.py": _STABILITY_TESTS,
+    "src/dfl/design/hidden_modes.py": _STABILITY_TESTS + ["tests/design/test_hidden_modes.py"],
     "src/dfl/design/margins.py": _STABILITY_TESTS + ["tests/design/test_margins.py"],
     "src/dfl/design/pipeline.py": ["tests/design/test_pipeline.py"],
     "src/dfl/design/spec.py": ["tests/design/test_pipeline.py"],

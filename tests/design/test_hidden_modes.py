@@ -1,0 +1,65 @@
+"""Pole-zero cancellations (dfl.design.hidden_modes) on polynomials with known common roots."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from dfl.design.hidden_modes import CANCELLATION_DISTANCE, CANCELLATION_TOL, _describe_roots, _find_cancellations
+
+
+def test_hidden_modes_are_frozen():
+    modes, _, _ = _find_cancellations([1.0, -0.5], np.poly([0.5, 0.2]), {}, {})
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        modes[0].kind = "outside"  # type: ignore[misc]
+
+
+@pytest.mark.parametrize("r, th", [(0.6, 0.9), (1.3, 2.0), (1.0, 0.4)])
+def test_a_common_complex_pair_leaves_the_exact_quotients(r, th):
+    # num = pair (z - 0.3), den = pair (z - 0.2)(z - 0.7): the reduced loop is (z - 0.3)/((z - 0.2)(z - 0.7))
+    pair = [1.0, -2 * r * np.cos(th), r * r]
+    modes, num, den = _find_cancellations(np.polymul(pair, [1.0, -0.3]), np.polymul(pair, np.poly([0.2, 0.7])), {}, {})
+    np.testing.assert_allclose(num, [1.0, -0.3], rtol=1e-13, atol=1e-14)
+    np.testing.assert_allclose(den, np.poly([0.2, 0.7]), rtol=1e-13, atol=1e-14)
+    locs = sorted((m.location for m in modes), key=lambda z: z.imag)
+    np.testing.assert_allclose(locs, [r * np.exp(-1j * th), r * np.exp(1j * th)], rtol=1e-13)
+    kind = "inside" if r < 1 else "outside" if r > 1 else "on unit circle"
+    assert all(m.kind == kind and m.magnitude == pytest.approx(r, rel=1e-13) for m in modes)
+
+
+def test_only_z_minus_one_is_described_as_an_alternating_control_signal():
+    # a common root at z = -1 and one at z = +1 (both on the circle), simple in num and den
+    def mode(z0):
+        modes, _, _ = _find_cancellations(np.poly([z0, 0.3]), np.poly([z0, 0.2, 0.6]), {}, {})
+        assert len(modes) == 1 and modes[0].location == z0 and modes[0].kind == "on unit circle"
+        return modes[0].description
+
+    assert mode(-1.0).endswith("marginally stable (at z = -1 it shows as a control signal alternating sign "
+                               "every sample)")
+    assert mode(1.0).endswith("on the unit circle: marginally stable")
+
+
+def test_describe_roots_lists_only_elements_that_have_the_root():
+    parts = {"zero polynomial": [0.0], "constant": [2.0], "none": None, "linear": [1.0, -0.5],
+             "other": [1.0, -0.4]}
+    assert _describe_roots(0.5, parts) == ["linear"]
+
+
+@pytest.mark.parametrize("z0, delta, cancels", [(0.5, 5e-7, True), (0.5, 1.5e-6, False),
+                                                (3.0, 2e-6, True), (3.0, 4e-6, False)])
+def test_a_double_pole_beside_a_zero_cancels_within_cancellation_distance(z0, delta, cancels):
+    # den = (z - z0 - delta)^2: at z0 the residual is ~delta^2 (far below CANCELLATION_TOL) and the
+    # distance bound n |p/p'| = 2 delta/2 = delta; it cancels iff delta <= 1e-6 max(1, |z0|)
+    assert CANCELLATION_DISTANCE == 1e-6
+    modes, num, den = _find_cancellations([1.0, -z0], np.poly([z0 + delta, z0 + delta]), {}, {})
+    assert (len(modes) == 1) is cancels
+    assert len(den) == (2 if cancels else 3)
+
+
+@pytest.mark.parametrize("delta, cancels", [(1e-9, True), (3.5e-9, False)])
+def test_a_simple_pole_beside_a_zero_cancels_below_the_residual_tolerance(delta, cancels):
+    # den = (z - 0.5 - delta)(z - 0.2) at z = 0.5: |den| = 0.3 delta over 0.25 + 0.35 + 0.1 = 0.7,
+    # a relative residual 0.43 delta: 4.3e-10 (cancels) or 1.5e-9 (> CANCELLATION_TOL = 1e-9, does not)
+    assert CANCELLATION_TOL == 1e-9
+    modes, _, _ = _find_cancellations([1.0, -0.5], np.poly([0.5 + delta, 0.2]), {}, {})
+    assert (len(modes) == 1) is cancels
