@@ -67,7 +67,8 @@ TESTS = {
     # the inductance and PID loop matrices are checked against the simulated loops there
     "src/dfl/design/drive_loop.py": ["tests/design/test_drive_loop.py", "tests/simulate/test_inductance.py",
                                      "tests/control/test_pid.py"],
-    "src/dfl/design/stability.py": _STABILITY_TESTS,
+    "src/dfl/design/stability.py": _STABILITY_TESTS + ["tests/design/test_loop_analysis.py",
+                                                       "tests/design/test_zplane.py"],
     "src/dfl/design/zplane.py": _STABILITY_TESTS + ["tests/design/test_zplane.py", "tests/design/test_margins.py"],
     "src/dfl/design/jury_table.py": _STABILITY_TESTS + ["tests/design/test_jury_table.py"],
     "src/dfl/design/hidden_modes.py": _STABILITY_TESTS + ["tests/design/test_hidden_modes.py"],

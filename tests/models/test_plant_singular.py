@@ -91,7 +91,7 @@ def test_the_null_motion_names_the_joint_that_dominates_it():
                                          r"\(elbow\) moves no inertia; .* rotor inertia Jm of motor 2$"):
         Plant(_GivenInertia(lambda q: D, limits, ["shoulder", "elbow", "wrist"]), _motors(3))
     # default names ("joint2") are not repeated in parentheses; a missing name neither
-    for names in (["joint1", "joint2", "joint3"], ["a", ""], None):
+    for names in (["joint1", "joint2", "joint3"], ["a", ""], ["a"], None):
         with pytest.raises(ValueError, match=r"the motion of joint 2 moves no inertia"):
             Plant(_GivenInertia(lambda q: D, limits, names), _motors(3))
     # the same null vector with the joints swapped names joint 1
@@ -103,9 +103,9 @@ def test_the_null_motion_names_the_joint_that_dominates_it():
 @pytest.mark.parametrize("d2, verdict", [(0.0, "zero"), (3e-13, "zero"), (1e-12, "zero"), (1.5e-12, "ok"),
                                          (1e-6, "ok")])
 def test_a_diagonal_entry_below_1e_12_of_the_largest_counts_as_zero(d2, verdict):
-    # D = diag(1, d2) with motors without rotors: d2 <= 1e-12 names joint 2 as moving no inertia;
+    # D = diag(4, 4 d2) with motors without rotors: d2 <= 1e-12 names joint 2 as moving no inertia;
     # above it D is (badly conditioned but) invertible and the plant builds
-    arm = _GivenInertia(lambda q: np.diag([1.0, d2]), [(-1.0, 1.0)] * 2)
+    arm = _GivenInertia(lambda q: np.diag([4.0, 4.0 * d2]), [(-1.0, 1.0)] * 2)
     if verdict == "ok":
         assert Plant(arm, _motors(2)).n == 2
         return
