@@ -333,7 +333,8 @@ def _scratch() -> Path:
     (ROOT / "build").mkdir(exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix="mutation-", dir=ROOT / "build"))
     ignore = shutil.ignore_patterns(".git", ".venv", "mutants", ".hypothesis", ".pytest_cache", "out", "*.egg-info")
-    for name in ("src", "tests", "pyproject.toml", "README.md", "examples", "docs"):
+    # tools/: tests run some of its scripts (tools/gen_builtin_arms.py --check)
+    for name in ("src", "tests", "tools", "pyproject.toml", "README.md", "examples", "docs"):
         p = ROOT / name
         if p.is_dir():
             shutil.copytree(p, tmp / name, ignore=ignore)
