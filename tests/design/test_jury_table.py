@@ -67,6 +67,8 @@ POLYS = {
     "first level t0 = 0, same signs": [1.0, 2.0, 3.0, 4.0, 2.0],
     "first level t(m-1) = 0": [1.0, -0.5, 0.3, 0.2, 1.0],    # a4^2 - a0^2 = 0
     "odd coefficients": [3.0, -1.7, 0.4, 0.9, -0.35, 0.11],
+    # integers 31 29 28 -29 (5 bits): t = (-1709, -1711, -120), gcd 1, 11 bits = 2 * 5 + 1
+    "level one bit longer than the squares": np.array([31.0, 29.0, 28.0, -29.0]) / 32,
 }
 
 
