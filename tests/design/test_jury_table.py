@@ -102,3 +102,17 @@ def test_jury_results_compare_by_identity():
     p = [1.0, -0.5, 0.06]
     a, b = jury(p), jury(p)
     assert a != b and a == a and len({a, b}) == 2
+
+
+
+@pytest.mark.parametrize("th, other", [(2.3773, [0.71]), (2.0981, [0.73]), (1.4699, [-0.64])])
+@pytest.mark.parametrize("d", [1e-13, 1.2e-13, 1.5e-13])
+def test_a_pair_within_rounding_inside_the_circle_is_singular_not_stable(th, other, d):
+    # (1 - d) e^{+-j th}: inside the circle, but the exact margin of the last table level is below
+    # safety (1000) times its rounding error: an equality, so singular; the float screen's error
+    # estimate must be large enough to send it to the exact refinement
+    p = np.real(np.poly([(1 - d) * np.exp(1j * th), (1 - d) * np.exp(-1j * th)] + other))
+    res = jury(p)
+    margins, errs = _jury_exact_margins(np.asarray(res.poly))
+    assert 0 < margins[-1] <= 1000 * errs[-1]
+    assert not res.stable and res.singular
