@@ -67,11 +67,11 @@ def test_a_simple_pole_beside_a_zero_cancels_below_the_residual_tolerance(delta,
 
 @pytest.mark.parametrize("d, alternating", [(5e-7, True), (1.5e-6, False), (3e-6, False)])
 def test_the_alternating_sign_text_is_for_modes_within_1e_6_of_minus_one(d, alternating):
-    # a common pair e^{+-j (pi - d)} on the circle, |z0 + 1| = d (to 1e-4 relative: the pair is
-    # nearly double, np.roots resolves it to ~1e-10)
+    # a common pair e^{+-j (pi - d)} on the circle, |z0 + 1| = d; the pair is 2 d apart, nearly
+    # double: np.roots resolves it to ~eps / d (5e-10 at d = 5e-7)
     pair = [1.0, -2 * np.cos(np.pi - d), 1.0]
     modes, num, den = _find_cancellations(np.polymul(pair, [1.0, -0.3]), np.polymul(pair, np.poly([0.2, 0.6])), {}, {})
     assert len(modes) == 2 and all(m.kind == "on unit circle" for m in modes)
-    assert all(abs(abs(m.location + 1) - d) < 1e-4 * d for m in modes)
+    assert all(abs(abs(m.location + 1) - d) < 1e-9 for m in modes)
     assert all(("alternating sign" in m.description) is alternating for m in modes)
     np.testing.assert_allclose(num, [1.0, -0.3], rtol=1e-9)
