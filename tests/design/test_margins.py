@@ -102,7 +102,7 @@ def test_a_double_pole_just_inside_the_circle_keeps_its_small_crossing_gain():
     assert m.phase_crossover_rad_s == pytest.approx(np.arctan(np.sqrt(1 - a * a) / a) / 0.1, rel=1e-9)
 
 
-@pytest.mark.parametrize("one_minus_a, kept", [(7e-7, False), (1.4e-6, True), (1e-3, True)])
+@pytest.mark.parametrize("one_minus_a, kept", [(7e-7, False), (1.4e-6, True), (1e-3, True), (0.1, True), (0.5, True)])
 def test_crossing_gains_beside_a_pole_on_the_circle(one_minus_a, kept):
     # L = 1/((z - 1)(z - a)): 1 + g L = 0 -> z^2 - (1 + a) z + a + g, a complex pair with
     # |z|^2 = a + g = 1 at g = 1 - a and cos theta = (1 + a)/2, i.e. theta = 2 asin(sqrt(1 - a)/2).
@@ -113,10 +113,13 @@ def test_crossing_gains_beside_a_pole_on_the_circle(one_minus_a, kept):
         assert np.isinf(m.gain_margin) and m.gain_margin_lower == 0.0 and np.isnan(m.phase_crossover_rad_s)
         return
     g = 1.0 - a
-    assert m.gain_margin == pytest.approx(g, rel=1e-9, abs=0)
-    assert m.gain_margin_lower == pytest.approx(g, rel=1e-9, abs=0)
+    # the coefficient 1 + a carries eps of rounding and g is what is left of it at z = 1:
+    # relative error ~eps / g (the unpolished root of the crossover polynomial is 1e-12 off at g = 0.1)
+    rel = max(1e-14, 1e-15 / g)
+    assert m.gain_margin == pytest.approx(g, rel=rel, abs=0)
+    assert m.gain_margin_lower == pytest.approx(g, rel=rel, abs=0)
     assert np.isinf(m.gain_margin_upper)
-    assert m.phase_crossover_rad_s == pytest.approx(2 * np.arcsin(np.sqrt(g) / 2) / 0.1, rel=1e-9)
+    assert m.phase_crossover_rad_s == pytest.approx(2 * np.arcsin(np.sqrt(g) / 2) / 0.1, rel=rel, abs=0)
 
 
 # ---------------------------------------------- filtered Tustin at small omega Ts

@@ -49,6 +49,9 @@ def test_tolerances_scale_with_the_largest_entry_only_above_one():
     check_inertia_tensor("l", 1, (0, 0, 0), [[1e3, 0, 0], [0.9e-9, 1e3, 0], [0, 0, 1e3]])
     with pytest.raises(ValueError, match="symmetric"):
         check_inertia_tensor("l", 1, (0, 0, 0), [[1e3, 0, 0], [1.1e-9, 1e3, 0], [0, 0, 1e3]])
+    # the asymmetry is absolute, not relative to the entries: 0.5 against 0.4 is refused
+    with pytest.raises(ValueError, match="symmetric"):
+        check_inertia_tensor("l", 1, (0, 0, 0), [[1, 0.5, 0], [0.4, 1, 0], [0, 0, 1]])
     # a negative off-diagonal term that makes the tensor indefinite: eigenvalues 1 +- 2
     with pytest.raises(ValueError, match=r"smallest principal moment is -1 kg\*m\^2"):
         check_inertia_tensor("l", 1, (0, 0, 0), [[1, -2, 0], [-2, 1, 0], [0, 0, 1]])

@@ -100,12 +100,14 @@ def test_the_null_motion_names_the_joint_that_dominates_it():
         Plant(_GivenInertia(lambda q: P @ D @ P, limits, ["elbow", "shoulder", "wrist"]), _motors(3))
 
 
+@pytest.mark.parametrize("scale", [4.0, 0.25])
 @pytest.mark.parametrize("d2, verdict", [(0.0, "zero"), (3e-13, "zero"), (1e-12, "zero"), (1.5e-12, "ok"),
                                          (1e-6, "ok")])
-def test_a_diagonal_entry_below_1e_12_of_the_largest_counts_as_zero(d2, verdict):
-    # D = diag(4, 4 d2) with motors without rotors: d2 <= 1e-12 names joint 2 as moving no inertia;
-    # above it D is (badly conditioned but) invertible and the plant builds
-    arm = _GivenInertia(lambda q: np.diag([4.0, 4.0 * d2]), [(-1.0, 1.0)] * 2)
+def test_a_diagonal_entry_below_1e_12_of_the_largest_counts_as_zero(d2, verdict, scale):
+    # D = scale diag(1, d2) with motors without rotors: d2 <= 1e-12 names joint 2 as moving no
+    # inertia (relative to the largest entry, above or below 1 kg m^2); above it D is (badly
+    # conditioned but) invertible and the plant builds
+    arm = _GivenInertia(lambda q: scale * np.diag([1.0, d2]), [(-1.0, 1.0)] * 2)
     if verdict == "ok":
         assert Plant(arm, _motors(2)).n == 2
         return
