@@ -66,15 +66,16 @@ def arm_from_table(robot, base_dir: str | Path = ".", *, name: str | None = None
 
     gravity = get("gravity", (0.0, 0.0, -9.81))
     label = get("name") if name is None else name
+    named = {} if label is None else {"name": label}  # no name: the constructor's default
     if get("dh") is not None:
         rows = robot["dh"]
         joints = [DHJoint(r["a"], r["d"], r["alpha"], r.get("offset") or 0.0) for r in rows]
         links = [LinkInertia(r["m"], tuple(r["com"]), np.asarray(r["I"], dtype=float)) for r in rows]
         return Arm.from_dh(joints, links, convention=get("dh_convention", "standard"), gravity=gravity,
-                           joint_limits=get("joint_limits"), name=label)
+                           joint_limits=get("joint_limits"), **named)
     from .urdf import resolve_urdf_path
     return Arm.from_urdf(resolve_urdf_path(robot["urdf"], base_dir), get("joints"), locked=get("locked"),
-                         gravity=gravity, joint_limits=get("joint_limits"), name=label)
+                         gravity=gravity, joint_limits=get("joint_limits"), **named)
 
 
 def builtin_arm(name: str):
