@@ -116,3 +116,32 @@ def test_a_pair_within_rounding_inside_the_circle_is_singular_not_stable(th, oth
     margins, errs = _jury_exact_margins(np.asarray(res.poly))
     assert 0 < margins[-1] <= 1000 * errs[-1]
     assert not res.stable and res.singular
+
+
+@pytest.mark.parametrize("scale", [1e-300, 1e-200, 2.0**-450, 1e300, 2.0**450])
+def test_a_scaled_polynomial_has_the_same_table_up_to_a_factor_per_row(monkeypatch, scale):
+    # the power-of-two rescaling keeps every row in the float range: each row of the scaled
+    # polynomial's table is the unscaled row times a positive factor, and the float screen
+    # decides without the exact refinement (underflowed rows would be 0 = 0, equalities)
+    import dfl.design.jury_table as jt
+
+    calls = []
+    orig = jt._jury_exact_margins
+    monkeypatch.setattr(jt, "_jury_exact_margins", lambda a: calls.append(a) or orig(a))
+    p = np.real(np.poly([0.9, 0.3 + 0.9j, 0.3 - 0.9j, -0.2, 0.5]))
+    ref, res = jury(p), jury(scale * p)
+    assert not calls and res.stable and ref.stable
+    for r0, r1 in zip(ref.table, res.table):
+        c = r1[np.argmax(np.abs(r0))] / r0[np.argmax(np.abs(r0))]
+        assert c > 0
+        np.testing.assert_allclose(r1, c * r0, rtol=1e-12, atol=0)
+
+
+def test_format_shows_six_significant_digits_by_default():
+    text = jury([1.0, -0.123456789, 0.0123456789]).format()
+    assert "-0.123457" in text and "-0.1234568" not in text and "0.0123457" in text
+
+
+def test_safety_above_1e8_is_refused():
+    with pytest.raises(ValueError, match=r"safety must be a number in \[1, 1e8\], got 150000000.0"):
+        jury([1.0, 0.5], safety=1.5e8)
