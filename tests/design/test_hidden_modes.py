@@ -75,3 +75,15 @@ def test_the_alternating_sign_text_is_for_modes_within_1e_6_of_minus_one(d, alte
     assert all(abs(abs(m.location + 1) - d) < 1e-9 for m in modes)
     assert all(("alternating sign" in m.description) is alternating for m in modes)
     np.testing.assert_allclose(num, [1.0, -0.3], rtol=1e-9)
+
+
+@pytest.mark.parametrize("z0, others", [(1.0, [-0.9, -0.9]), (1.0, [-0.9, -0.8]), (-1.0, [0.3, 0.6])])
+def test_a_common_root_within_4_ulp_of_an_integer_is_deflated_exactly(z0, others):
+    # np.roots puts the root at 1 of (z - 1)(z + 0.9)^2 at 1 + 2.2e-16 (and of (z - 1)(z + 0.9)(z + 0.8)
+    # at 1 + 8.9e-16): the mode is recorded at exactly 1 and the quotients are those of the exact factor
+    num = np.poly([z0] + others)
+    den = np.poly([z0, 0.25, -0.4])
+    modes, rnum, rden = _find_cancellations(num, den, {}, {})
+    assert len(modes) == 1 and modes[0].location == z0
+    np.testing.assert_array_equal(rnum, np.polydiv(num, [1.0, -z0])[0])
+    np.testing.assert_array_equal(rden, np.polydiv(den, [1.0, -z0])[0])
