@@ -70,11 +70,12 @@ TESTS = {
     # the inductance and PID loop matrices are checked against the simulated loops there
     "src/dfl/design/drive_loop.py": ["tests/design/test_drive_loop.py", "tests/simulate/test_inductance.py",
                                      "tests/control/test_pid.py"],
-    "src/dfl/design/stability.py": _STABILITY_TESTS,
-    "src/dfl/design/zplane.py": _STABILITY_TESTS,
-    "src/dfl/design/jury_table.py": _STABILITY_TESTS,
-    "src/dfl/design/hidden_modes.py": _STABILITY_TESTS,
-    "src/dfl/design/margins.py": _STABILITY_TESTS,
+    "src/dfl/design/stability.py": _STABILITY_TESTS + ["tests/design/test_loop_analysis.py",
+                                                       "tests/design/test_zplane.py"],
+    "src/dfl/design/zplane.py": _STABILITY_TESTS + ["tests/design/test_zplane.py", "tests/design/test_margins.py"],
+    "src/dfl/design/jury_table.py": _STABILITY_TESTS + ["tests/design/test_jury_table.py"],
+    "src/dfl/design/hidden_modes.py": _STABILITY_TESTS + ["tests/design/test_hidden_modes.py"],
+    "src/dfl/design/margins.py": _STABILITY_TESTS + ["tests/design/test_margins.py"],
     "src/dfl/design/pipeline.py": ["tests/design/test_pipeline.py"],
     "src/dfl/design/spec.py": ["tests/design/test_pipeline.py"],
     "src/dfl/design/result.py": ["tests/design/test_pipeline.py"],
@@ -96,9 +97,13 @@ TESTS = {
     "src/dfl/models/motors.py": ["tests/models/test_motors.py", "tests/models/test_plant.py",
                                  "tests/models/test_plant_singular.py"],
     "src/dfl/models/plant.py": ["tests/models/test_plant.py", "tests/models/test_plant_singular.py"],
-    "src/dfl/models/arm.py": ["tests/models/test_arm.py", "tests/models/test_planar2.py", "tests/models/test_urdf.py"],
-    "src/dfl/models/urdf.py": ["tests/models/test_urdf.py", "tests/models/test_urdf_real_arms.py"],
-    "src/dfl/models/builtin.py": ["tests/models/test_urdf_real_arms.py", "tests/models/test_arm.py"],
+    "src/dfl/models/arm.py": ["tests/models/test_arm.py", "tests/models/test_planar2.py", "tests/models/test_urdf.py",
+                             "tests/models/test_arm_details.py"],
+    "src/dfl/models/urdf.py": ["tests/models/test_urdf_parsing.py", "tests/models/test_urdf.py",
+                               "tests/models/test_urdf_real_arms.py"],
+    "src/dfl/models/builtin.py": ["tests/models/test_builtin.py", "tests/models/test_urdf_real_arms.py",
+                                 "tests/models/test_arm.py"],
+    "src/dfl/models/inertia.py": ["tests/models/test_inertia.py", "tests/models/test_arm.py"],
     "src/dfl/report/tables.py": ["tests/report/test_tables.py"],
     "src/dfl/report/claims.py": ["tests/report/test_claims.py"],
     "src/dfl/report/captions.py": ["tests/report/test_captions.py"],
@@ -145,6 +150,7 @@ TARGETS = [
     ("models/arm", "src/dfl/models/arm.py", None),
     ("models/urdf", "src/dfl/models/urdf.py", None),
     ("models/builtin", "src/dfl/models/builtin.py", None),
+    ("models/inertia", "src/dfl/models/inertia.py", None),
     ("report/tables", "src/dfl/report/tables.py", None),
     ("report/claims", "src/dfl/report/claims.py", None),
     ("report/captions", "src/dfl/report/captions.py", None),
@@ -365,7 +371,8 @@ def _scratch() -> Path:
     (ROOT / "build").mkdir(exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix="mutation-", dir=ROOT / "build"))
     ignore = shutil.ignore_patterns(".git", ".venv", "mutants", ".hypothesis", ".pytest_cache", "out", "*.egg-info")
-    for name in ("src", "tests", "pyproject.toml", "README.md", "examples", "docs"):
+    # tools/: tests run some of its scripts (tools/gen_builtin_arms.py --check)
+    for name in ("src", "tests", "tools", "pyproject.toml", "README.md", "examples", "docs"):
         p = ROOT / name
         if p.is_dir():
             shutil.copytree(p, tmp / name, ignore=ignore)
