@@ -536,6 +536,22 @@ def _if_stage(f, cz, lam, tb, Tm, Ti, out):
         out[n + i] = cz[n + i]
 
 
+@numba.njit(cache=True, inline="always")
+def _stage_input(a_row, rows, K, v, h, y):
+    """``y = v + h sum_(j < rows) a_row[j] K[j]``, a stage's input state (zero coefficients
+    skipped; the loop over the state innermost, vectorised)."""
+    n2 = v.shape[0]
+    for i in range(n2):
+        y[i] = 0.0
+    for j in range(rows):
+        a = a_row[j]
+        if a != 0.0:
+            for i in range(n2):
+                y[i] += a * K[j, i]
+    for i in range(n2):
+        y[i] = v[i] + h * y[i]
+
+
 @numba.njit(cache=True)
 def _dop853_step(t, h, dyn, law, IF, it):
     """One DOP853 step of size h from ``(t, x)`` with derivative ``f = f(t, x)`` (``it.x``, ``it.f``).
@@ -606,16 +622,7 @@ def _dop853_step(t, h, dyn, law, IF, it):
             K[0, i] = f[i]
     for s in range(1, _NST):
         tau = _C[s] * h
-        # ytmp = xv + h sum_j A[s, j] K[j]: the loop over the state innermost (vectorised)
-        for i in range(n2):
-            ytmp[i] = 0.0
-        for j in range(s):
-            a = _A[s, j]
-            if a != 0.0:
-                for i in range(n2):
-                    ytmp[i] += a * K[j, i]
-        for i in range(n2):
-            ytmp[i] = xv[i] + h * ytmp[i]
+        _stage_input(_A[s], s, K, xv, h, ytmp)
         if IF is not None and IF.enabled:
             _if_state(ytmp, cz, IF.phi_table[s], IF.modes, ys)
             if not _rhs(t + tau, ys, dyn, law, K[s]):
@@ -883,15 +890,7 @@ def _dense_prepare(t, h, dyn, law, IF, it, F, tab):
     for s in range(3):
         row = _NST + 1 + s
         tau = _C_EXTRA[s] * h
-        for i in range(n2):
-            ytmp[i] = 0.0
-        for j in range(row):
-            a = _A_EXTRA[s, j]
-            if a != 0.0:
-                for i in range(n2):
-                    ytmp[i] += a * K[j, i]
-        for i in range(n2):
-            ytmp[i] = v0[i] + h * ytmp[i]
+        _stage_input(_A_EXTRA[s], row, K, v0, h, ytmp)
         if IF is not None and IF.enabled:
             _phi_row(IF.lam, tau, tab[s])
             _if_state(ytmp, cz, tab[s], IF.modes, ys)
