@@ -13,7 +13,7 @@ import time as _time
 import numpy as np
 
 from ..control.laws import ComputedTorqueLaw, DigitalComputedTorqueLaw
-from . import kernels as _k
+from . import loop_status as _status
 from .results import SimulationResult
 from .runs import ContinuousRun, DigitalRun, digital_records, digital_result, diverged, post_process
 
@@ -90,13 +90,13 @@ def run_digital(run: DigitalRun) -> SimulationResult:
             xl = Y[i] if ok else x
             t_fail = float(t_eval[i]) if ok else tk
             if not np.all(np.isfinite(xl)):
-                status, joint = _k.STATUS_NONFINITE, int(np.argmax(~np.isfinite(xl)) % n)
+                status, joint = _status.STATUS_NONFINITE, int(np.argmax(~np.isfinite(xl)) % n)
             elif np.max(np.abs(xl[:n])) > qb:
-                status, joint = _k.STATUS_Q_BOUND, int(np.argmax(np.abs(xl[:n])))
+                status, joint = _status.STATUS_Q_BOUND, int(np.argmax(np.abs(xl[:n])))
             elif np.max(np.abs(xl[n:])) > qdb:
-                status, joint = _k.STATUS_QD_BOUND, int(np.argmax(np.abs(xl[n:])))
+                status, joint = _status.STATUS_QD_BOUND, int(np.argmax(np.abs(xl[n:])))
             else:
-                status, joint = _k.STATUS_STEP_UNDERFLOW, -1
+                status, joint = _status.STATUS_STEP_UNDERFLOW, -1
             meta.update(n_rhs_evaluations=nfev, wall_time_s=_time.perf_counter() - wall0)
             raise diverged("digital", status, t_fail, joint, xl, n, qb, qdb, digital_result(run, rec, out, o, k + 1,
                                                                                              meta))
@@ -167,10 +167,10 @@ def run_continuous(run: ContinuousRun) -> SimulationResult:
         t_fail = float(sol.t_events[0][0]) if sol.t_events and len(sol.t_events[0]) else float(sol.t[-1] if k else 0)
         xl = sol.y_events[0][0] if sol.t_events and len(sol.t_events[0]) else (X[-1] if k else x0)
         if not np.all(np.isfinite(xl)):
-            status, joint = _k.STATUS_NONFINITE, int(np.argmax(~np.isfinite(xl)) % n)
+            status, joint = _status.STATUS_NONFINITE, int(np.argmax(~np.isfinite(xl)) % n)
         elif qb - np.max(np.abs(xl[:n])) < qdb - np.max(np.abs(xl[n:])):   # the event sits on a bound
-            status, joint = _k.STATUS_Q_BOUND, int(np.argmax(np.abs(xl[:n])))
+            status, joint = _status.STATUS_Q_BOUND, int(np.argmax(np.abs(xl[:n])))
         else:
-            status, joint = _k.STATUS_QD_BOUND, int(np.argmax(np.abs(xl[n:])))
+            status, joint = _status.STATUS_QD_BOUND, int(np.argmax(np.abs(xl[n:])))
         raise diverged("continuous", status, t_fail, joint, xl, n, qb, qdb, res)
     return res

@@ -63,9 +63,9 @@ from .bundles import (
     ElectricScratch,
     scratch,
 )
-from .kernels import (
-    _MAX_STEPS_PER_INTERVAL,
-    _SAFETY,
+from .dop853_advance import _MAX_STEPS_PER_INTERVAL, _SAFETY, _accepted_factor, _rejected_factor
+from .kernels import _controller_sample, _record_output
+from .loop_status import (
     STATUS_MAX_STEPS,
     STATUS_NONFINITE,
     STATUS_NOT_PD,
@@ -73,12 +73,8 @@ from .kernels import (
     STATUS_Q_BOUND,
     STATUS_QD_BOUND,
     STATUS_STEP_UNDERFLOW,
-    _accepted_factor,
-    _continuous_law,
-    _controller_sample,
-    _record_output,
-    _rejected_factor,
 )
+from .plant_rhs import _continuous_law
 
 __all__ = ["rhs_electric", "integrate_held_electric", "electric_bundle", "electric_scratch", "electric_dynamics",
            "digital_run_electric", "continuous_run_electric"]

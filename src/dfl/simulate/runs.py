@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..models.plant import Plant
-from . import kernels as _k
+from . import loop_status as _status
 from .bundles import DigitalOutput, SampleRecord, sample_record
 from .results import SimulationDiverged, SimulationResult
 from .trajectories import Trajectory
@@ -173,15 +173,15 @@ def digital_result(run: DigitalRun, rec: SampleRecord, out: DigitalOutput, n_don
 
 
 def diverged(kind, status, t_fail, joint, x_last, n, q_bound, qd_bound, partial):
-    """The :class:`SimulationDiverged` of a failed run (``status`` of :mod:`dfl.simulate.kernels`,
+    """The :class:`SimulationDiverged` of a failed run (``status`` of :mod:`dfl.simulate.loop_status`,
     0-based ``joint`` or None/-1 for the fastest one), with the partial result attached."""
     if joint is None or joint < 0:
         qd = np.abs(np.nan_to_num(x_last[n:], nan=np.inf))
         joint = int(np.argmax(qd)) if qd.size else 0
-    reason = _k.STATUS_TEXT.get(status, f"status {status}")
-    if status == _k.STATUS_Q_BOUND:
+    reason = _status.STATUS_TEXT.get(status, f"status {status}")
+    if status == _status.STATUS_Q_BOUND:
         reason += f" {q_bound:g} rad"
-    elif status == _k.STATUS_QD_BOUND:
+    elif status == _status.STATUS_QD_BOUND:
         reason += f" {qd_bound:g} rad/s"
     last = partial.t[-1] if partial is not None and partial.t.size else float("nan")
     msg = (f"{kind} simulation diverged at t = {t_fail:.6g} s, joint {joint + 1}: {reason}. "
