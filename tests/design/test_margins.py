@@ -90,6 +90,23 @@ def test_a_gain_touching_one_at_dc_only_is_no_crossover():
     assert m.gain_margin == pytest.approx(3.0, rel=1e-15) and m.phase_crossover_rad_s == pytest.approx(10 * np.pi)
 
 
+def test_a_zero_at_dc_is_no_phase_crossover():
+    # L = -c (z - 1)/z^2: L(1) = 0 exactly (the candidate theta = 0 is real but not negative: no
+    # crossing gain 1/0). L = -c (e^{-j theta} - e^{-2j theta}), so Im L = c sin(theta)(1 - 2 cos theta):
+    # the phase crossover is theta = pi/3, where L = -c (gain margin 1/c); L(-1) = 2c > 0. |L| =
+    # 2c sin(theta/2) = 1 at theta_c = 2 asin(1/(2c)), where L = -j e^{-1.5j theta_c}: angle -90 deg - 1.5 theta_c
+    c, Ts = 0.8, 0.01
+    m = discrete_margins([-c, c], [1.0, 0.0, 0.0], Ts)
+    assert m.gain_margin == pytest.approx(1 / c, rel=1e-14) and m.gain_margin_upper == m.gain_margin
+    assert m.gain_margin_lower == 0.0
+    assert m.phase_crossover_rad_s == pytest.approx(np.pi / 3 / Ts, rel=1e-14)
+    th_c = 2 * np.arcsin(1 / (2 * c))
+    pm = 90.0 - 1.5 * np.degrees(th_c)  # -26.05 deg, in (-180, 180]
+    assert m.crossover_rad_s == pytest.approx(th_c / Ts, rel=1e-14)
+    assert m.phase_margin_deg == pytest.approx(pm, rel=1e-13)
+    assert m.delay_margin_s == pytest.approx(np.radians(pm) / (th_c / Ts), rel=1e-13)
+
+
 def test_a_double_pole_just_inside_the_circle_keeps_its_small_crossing_gain():
     # L = 10/(z - a)^2, a = 1 - 1.5e-6 (1.5e-6 inside: not "on the circle", whose tolerance is 1e-6):
     # 1 + g L = 0 -> z = a +- j sqrt(10 g), |z| = 1 at g = (1 - a^2)/10, angle atan(sqrt(1 - a^2)/a)

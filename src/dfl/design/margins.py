@@ -69,10 +69,8 @@ def _shift_to_one(p) -> np.ndarray:
     highest power first (repeated synthetic division by ``z - 1``; exact for integer
     coefficients such as those of ``(z - 1)^2 z^d``)."""
     q = np.array(p, dtype=float)
-    n = q.size
-    for i in range(n - 1):
-        for j in range(1, n - i):
-            q[j] += q[j - 1]
+    for k in range(q.size, 1, -1):  # one division: q[:k] <- its running sums (quotient, remainder q[k-1])
+        q[:k] = np.cumsum(q[:k])
     return q
 
 
@@ -98,14 +96,11 @@ def _circle_angles(p, shift: float = 0.0) -> np.ndarray:
     dropped."""
     if shift:
         p = np.array(p, dtype=float)
-        big = np.max(np.abs(p)) if p.size else 0.0
-        lead = np.flatnonzero(np.abs(p) > 1e-13 * big)
-        p = p[lead[0]:] if lead.size else p[-1:]
+        lead = np.flatnonzero(np.abs(p) > 1e-13 * np.max(np.abs(p)))
+        p = p[lead[0]:] if lead.size else p  # all zero: no roots
     else:
         p = _clean(p)
-    if len(p) < 2 or not np.any(p):
-        return np.empty(0)
-    r = np.roots(p) + shift
+    r = np.roots(p) + shift  # empty for a constant or zero p
     th = np.abs(np.angle(r[np.abs(np.abs(r) - 1.0) < 1e-6]))
     return np.unique(np.round(th, 12)) if not shift else np.unique(th)
 
@@ -163,7 +158,7 @@ def discrete_margins(num, den, Ts: float) -> LoopMargins:
     m = max(len(N), len(D))
     N = np.concatenate([np.zeros(m - len(N)), N])
     D = np.concatenate([np.zeros(m - len(D)), D])
-    circle_poles = np.roots(_trim(D)) if len(_trim(D)) > 1 else np.empty(0)
+    circle_poles = np.roots(D)  # D is trimmed: its leading coefficient is not 0
     circle_poles = circle_poles[np.abs(np.abs(circle_poles) - 1.0) < 1e-6]
 
     # Near z = 1 (the double integrator's poles) the polynomials are evaluated
@@ -213,11 +208,10 @@ def discrete_margins(num, den, Ts: float) -> LoopMargins:
         near z = 1 (Taylor shift of each factor before the products)."""
         far = _circle_angles(p_of(N, N[::-1], D, D[::-1]))
         near = _circle_angles(p_of(NS, _taylor_at_one(N[::-1]), DS, _taylor_at_one(D[::-1])), shift=1.0)
-        # both are accurate around _NEAR_ONE_RAD: take each side with an overlap, then
-        # merge the roots found twice (a root on the boundary must not fall between them)
-        both = np.sort(np.concatenate([far[far >= 0.8 * _NEAR_ONE_RAD], near[near < 1.25 * _NEAR_ONE_RAD]]))
-        keep = [th for i, th in enumerate(both) if i == 0 or th - both[i - 1] > 1e-8 * th]
-        return np.array(keep)
+        # both are accurate around _NEAR_ONE_RAD: take each side with an overlap (a root on
+        # the boundary must not fall between them); a root found twice polishes to the same
+        # crossover twice, which changes no margin (minima, maxima)
+        return np.sort(np.concatenate([far[far >= 0.8 * _NEAR_ONE_RAD], near[near < 1.25 * _NEAR_ONE_RAD]]))
 
     # phase crossovers -> gain margins
     cand = np.concatenate([angles(lambda n_, nr, d_, dr: _padd(np.polymul(n_, dr), -np.polymul(nr, d_))),
@@ -229,7 +223,7 @@ def discrete_margins(num, den, Ts: float) -> LoopMargins:
         if ND(th)[1] == 0:
             continue
         val = L(th)
-        if abs(val) == 0 or abs(val.imag) > 1e-6 * abs(val) or val.real >= 0:
+        if abs(val.imag) > 1e-6 * abs(val) or val.real >= 0:  # not real, or not negative (L = 0 too)
             continue
         if circle_poles.size and -1.0 / val.real < POLE_CROSSING_GAIN:
             continue  # |L| > 1e6 beside a pole on the circle: the pole itself
