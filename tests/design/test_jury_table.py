@@ -145,3 +145,17 @@ def test_format_shows_six_significant_digits_by_default():
 def test_safety_above_1e8_is_refused():
     with pytest.raises(ValueError, match=r"safety must be a number in \[1, 1e8\], got 150000000.0"):
         jury([1.0, 0.5], safety=1.5e8)
+
+
+@pytest.mark.parametrize("safety, singular", [(4096.0, True), (4095.0, False)])
+def test_a_margin_of_exactly_safety_times_its_error_is_an_equality(safety, singular):
+    # z^2 + z/2 + (1 - 2^-40): roots of modulus sqrt(1 - 2^-40), inside. |a2| < a0 holds by
+    # 2^-40 exactly (1 - a2 has no rounding), its error estimate is eps max|a_i| = 2^-52: at
+    # safety 2^12 the margin equals safety * error, "within rounding", so an equality (singular,
+    # not stable) -- decided the same by the exact refinement; at 4095 it holds. P(1) = 2.5 - 2^-40
+    # and P(-1) = 1.5 - 2^-40 hold by far.
+    res = jury([1.0, 0.5, 1.0 - 2.0**-40], safety=safety)
+    assert res.singular is singular and res.stable is not singular
+    assert [ok for _, ok in res.conditions] == [not singular, True, True]
+    note = "singular table: |a2| < a0 holds with equality (roots on or symmetric about the unit circle)"
+    assert res.notes == ((note,) if singular else ())

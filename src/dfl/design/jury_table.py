@@ -102,6 +102,15 @@ def _level_name(level: int) -> str:
     return letters[level] if level < len(letters) else f"r{level}"
 
 
+def _power_of_two_rescaled(x: np.ndarray) -> tuple[np.ndarray, int]:
+    """``(x 2^e, e)``: ``max|x|`` brought into [0.5, 1) by an exact power of two when it lies
+    outside [2^-400, 2^400] (``e = 0`` inside, and for ``x = 0``). The Jury conditions are
+    invariant to scaling a row; the first level's products of such rows stay normal floats."""
+    big = float(np.max(np.abs(x)))
+    e = -int(np.frexp(big)[1]) if big > 2.0**400 or big < 2.0**-400 else 0
+    return np.ldexp(x, e), e
+
+
 def jury(poly, safety: float = JURY_SAFETY) -> JuryResult:
     """Jury stability test of a real polynomial (Ogata's table).
 
@@ -163,9 +172,7 @@ def jury(poly, safety: float = JURY_SAFETY) -> JuryResult:
     table: list[np.ndarray] = [s[::-1].copy()]
     if n > 2:
         table.append(s.copy())
-    big = float(np.max(np.abs(s)))
-    if big > 2.0**400 or big < 2.0**-400:
-        s = np.ldexp(s, -int(np.frexp(big)[1]))
+    s, _ = _power_of_two_rescaled(s)
     # Running first-order estimate of the rounding error carried by the entries
     # of s (the coefficients themselves carry eps max|a|). The rows of a table
     # with roots on the circle collapse towards this noise, so each level's
@@ -173,23 +180,18 @@ def jury(poly, safety: float = JURY_SAFETY) -> JuryResult:
     noise: float = eps * float(np.max(np.abs(s)))
     while m > 2:
         k = np.arange(m)
-        t = s[m] * s[k + 1] - s[m - 1 - k] * s[0]
-        ref = float(np.max(np.abs(s[m] * s[k + 1]) + np.abs(s[m - 1 - k] * s[0])))
+        left, right = s[m] * s[k + 1], s[m - 1 - k] * s[0]
+        t = left - right
+        ref = float(np.max(np.abs(left) + np.abs(right)))
         noise = 2.0 * float(np.max(np.abs(s))) * noise + eps * ref
         name = _level_name(level)
         text = f"|{name}{m - 1}| > |{name}0|"
         checks.append((f"{text}: |{t[m - 1]:.6g}| > |{t[0]:.6g}|",
                        f"singular table: {text} holds with equality (roots on or symmetric about the unit circle)",
                        float(abs(t[m - 1]) - abs(t[0])), noise))
-        # The entries square at every level; rescale by an exact power of two
-        # only when they would leave the float range (the conditions are
-        # invariant to scaling a row).
-        big = float(np.max(np.abs(t)))
-        if big > 2.0**400 or 0 < big < 2.0**-400:
-            e = -int(np.frexp(big)[1])
-            t = np.ldexp(t, e)
-            noise = float(np.ldexp(noise, e))
-        s = t
+        # The entries square at every level: keep them in the float range
+        s, e = _power_of_two_rescaled(t)
+        noise = float(np.ldexp(noise, e))
         m -= 1
         level += 1
         table.append(s[::-1].copy())
@@ -255,7 +257,7 @@ def _jury_exact_margins(a: np.ndarray) -> tuple[list[Fraction], list[Fraction]]:
     s = list(A)
     F = max(v.bit_length() for v in absA)
     # d[i][j] = |a_j| d s_i / d a_j / 2^F (floats of moderate size)
-    d = [[float(Fraction(absA[j], 1 << F)) if i == j else 0.0 for j in range(n + 1)] for i in range(n + 1)]
+    d = np.diag([float(Fraction(v, 1 << F)) for v in absA]).tolist()
     m = n
     while m > 2:
         t = [s[m] * s[k + 1] - s[m - 1 - k] * s[0] for k in range(m)]
