@@ -275,7 +275,7 @@ def _jury_exact_margins(a: np.ndarray) -> tuple[list[Fraction], list[Fraction]]:
         F2 = max(abs(v).bit_length() for v in t)
         # derivatives of t / g / 2^F2 = dt * 2^(2F - F2) / g
         try:
-            c = float(Fraction(1 << (2 * F), g << F2) if 2 * F >= F2 else Fraction(1, g << (F2 - 2 * F)))
+            c = float(Fraction(2) ** (2 * F - F2) / g)
         except OverflowError:
             c = float("inf")
         with np.errstate(over="ignore", invalid="ignore"):
