@@ -87,3 +87,28 @@ def test_a_common_root_within_4_ulp_of_an_integer_is_deflated_exactly(z0, others
     assert len(modes) == 1 and modes[0].location == z0
     np.testing.assert_array_equal(rnum, np.polydiv(num, [1.0, -z0])[0])
     np.testing.assert_array_equal(rden, np.polydiv(den, [1.0, -z0])[0])
+
+
+@pytest.mark.parametrize("ulps, location", [(4, 1.0), (5, 1.0 + 5 * np.finfo(float).eps)])
+def test_only_a_root_within_4_ulp_of_an_integer_is_snapped_to_it(ulps, location):
+    # the common root of a linear numerator is np.roots' exact 1 + k eps (the 1x1 companion
+    # matrix): 4 ulp (of 1) from 1 it is recorded at exactly 1, 5 ulp off where it is
+    z0 = 1.0 + ulps * np.finfo(float).eps
+    modes, rnum, rden = _find_cancellations([1.0, -z0], np.polymul([1.0, -z0], [1.0, -0.25]), {}, {})
+    assert len(modes) == 1 and modes[0].location == location and modes[0].kind == "on unit circle"
+    # deflated by exactly 1 instead of the root: the quotient's constant is off by z0 - 1 (<= 5 eps)
+    np.testing.assert_allclose(rden, [1.0, -0.25], rtol=0, atol=5 * np.finfo(float).eps)
+
+
+@pytest.mark.parametrize("b", [1.5e-9, 3e-9])
+def test_a_common_pair_near_zero_with_an_imaginary_part_above_1e_9_is_a_complex_pair(b):
+    # z^2 + b^2 (roots +-jb) times z - 0.3 over the same pair times (z - 0.5)(z - 0.2): |Im| = b
+    # is above the 1e-9 absolute band (|z| < 1) within which a root counts as real, so the pair
+    # cancels as the quadratic factor and leaves the exact quotients
+    pair = [1.0, 0.0, b * b]
+    modes, rnum, rden = _find_cancellations(np.polymul(pair, [1.0, -0.3]), np.polymul(pair, np.poly([0.5, 0.2])),
+                                            {}, {})
+    np.testing.assert_allclose(sorted(m.location.imag for m in modes), [-b, b], rtol=1e-6)
+    assert all(abs(m.location.real) < 1e-15 and m.kind == "inside" for m in modes)
+    np.testing.assert_allclose(rnum, [1.0, -0.3], rtol=1e-14)
+    np.testing.assert_allclose(rden, np.poly([0.5, 0.2]), rtol=1e-14)

@@ -64,3 +64,16 @@ def test_two_poles_on_the_circle_closer_than_1e_6_are_a_repeated_pole():
     assert (ok, marg) == (False, True) and text.count("pole on the unit circle") == 2
     ok, marg, text = _verdict(poles(0.9e-6), False, ())
     assert (ok, marg) == (False, False) and text.startswith("unstable (repeated pole on the unit circle")
+
+
+@pytest.mark.parametrize("poles, verdict", [
+    ([1.0, 0.5], "marginally stable (pole on the unit circle at z = 1)"),
+    ([1.5, 0.5], "unstable (pole at z = 1.5, |z| = 1.5)"),
+    ([0.999, 0.5], "asymptotically stable"),
+])
+def test_a_passed_jury_test_is_trusted_only_with_every_computed_pole_inside(poles, verdict):
+    # the Jury test and np.roots answer from the same polynomial; should they disagree (a pole
+    # computed on or outside the circle), the poles decide: no "asymptotically stable" then
+    ok, marg, text = _verdict(np.array(poles, dtype=complex), True, ())
+    assert text == verdict and ok is (verdict == "asymptotically stable")
+    assert marg is verdict.startswith("marginally")

@@ -81,8 +81,7 @@ def _find_cancellations(num, den, pole_parts: dict, zero_parts: dict):
             # exact integer keeps (z - 1)^2 exact in the reduced loop (discrete_margins
             # evaluates it at omega Ts ~ 1e-6 rad, where the ulp would be 1e-4 of it)
             z0 = complex(float(round(z0.real)), 0.0)
-        if len(den) < 2 or len(num) < 2:
-            break
+        # (a constant num or den, left by earlier deflations, has relative residual 1 at every z0)
         if _rel_residual(den, z0) > CANCELLATION_TOL or _rel_residual(num, z0) > CANCELLATION_TOL:
             continue
         if _root_distance(den, z0) > CANCELLATION_DISTANCE * max(1.0, abs(z0)):

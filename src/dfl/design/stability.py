@@ -222,8 +222,8 @@ def _check_delay(delay_samples) -> int:
 
 
 def _verdict(poles, jury_ok: bool, hidden: tuple) -> tuple[bool, bool, str]:
-    mags = np.abs(poles)
-    if jury_ok and (mags.size == 0 or mags.max() < 1.0):
+    mags = np.abs(poles)  # analyze_loop's loops have >= 2 poles (den_D (z - 1)^2 z^d)
+    if jury_ok and mags.max() < 1.0:  # the Jury verdict, and every computed pole inside too
         return True, False, "asymptotically stable"
     outside = poles[mags > 1.0 + UNIT_CIRCLE_TOL]
     if outside.size:
@@ -297,7 +297,7 @@ def analyze_loop(controller: DiscreteController, joint: int = 0, delay_samples: 
         controller_num=num_d, controller_den=den_d, plant_num=num_g, plant_den=den_g,
         open_loop_num=ol_num, open_loop_den=ol_den, char_poly=char, poles=poles, zeros=zeros,
         jury=jr, jury_stable=jr.stable,
-        max_pole_magnitude=float(np.max(np.abs(poles))) if poles.size else 0.0,
+        max_pole_magnitude=float(np.max(np.abs(poles))),
         hidden_modes=tuple(modes), reduced_open_loop_num=r_num, reduced_open_loop_den=r_den,
         reduced_char_poly=r_char, reduced_poles=r_poles, reduced_jury=rj, reduced_jury_stable=rj.stable,
         margins=margins, asymptotically_stable=asym, marginally_stable=marg, verdict=verdict,
