@@ -159,3 +159,16 @@ def test_a_margin_of_exactly_safety_times_its_error_is_an_equality(safety, singu
     assert [ok for _, ok in res.conditions] == [not singular, True, True]
     note = "singular table: |a2| < a0 holds with equality (roots on or symmetric about the unit circle)"
     assert res.notes == ((note,) if singular else ())
+
+
+def test_coefficients_inside_the_float_range_keep_ogatas_unscaled_rows():
+    # 1024 (z - 0.5)(z - 0.25)(z + 0.5) (max |a_i| = 1024, far inside [2^-400, 2^400]): no
+    # rescaling, the rows are Ogata's own numbers, b_k = a3 a(k+1) - a(2-k) a0 in exact rationals
+    p = 1024.0 * np.poly([0.5, 0.25, -0.5])
+    a = [Fraction(float(v)) for v in p]
+    b = [a[3] * a[k + 1] - a[2 - k] * a[0] for k in range(3)]
+    res = jury(p)
+    assert len(res.table) == 3
+    np.testing.assert_array_equal(res.table[0], p[::-1])
+    np.testing.assert_array_equal(res.table[1], p)
+    np.testing.assert_array_equal(res.table[2], [float(v) for v in b[::-1]])
