@@ -47,13 +47,11 @@ from ..simulate.bundles import (
     scratch,
 )
 from .plan import SweepPlan
+from .rows import METRICS, empty_row, normalize_frame, rows_table  # noqa: F401 (normalize_frame: importable from here)
 
 __all__ = ["SweepContext", "run_batch", "digital_batch", "BatchPlants", "BatchStart", "BatchOutput", "BatchWork",
            "batch_work", "METRICS", "fast_plant_arrays", "prepare_config", "clear_cache"]
 
-#: Per-run metrics: (column, unit) -- each as the maximum over the joints and per joint ``name[j]``.
-METRICS = (("max_abs_error_rad", "rad"), ("rms_error_rad", "rad"), ("max_abs_voltage_V", "V"),
-           ("saturated_fraction", ""))
 _MISMATCH = "simulation.mismatch."
 _MOTOR_KEYS = (("Jm_scale", "Jm"), ("bm_scale", "bm"), ("km_scale", "km"), ("kb_scale", "kb"), ("R_scale", "R"))
 
@@ -399,19 +397,6 @@ class _Series:
         self.q = q
 
 
-def _empty_row(plan: SweepPlan, run: int, g: int, values: dict) -> dict:
-    n = plan.n_joints
-    row = {"run": run, "grid_point": g, **plan.columns(values), "status": "error", "message": "",
-           "verdict": "", "time_series_verdict": "", "growth_factor_per_sample": math.nan,
-           "saturated_fraction_last_second": math.nan, "spectral_radius": math.nan,
-           "agrees_with_drive_loop": None, "diverged_at_s": math.nan, "meets_spec": False}
-    for name, _ in METRICS:
-        row[name] = math.nan
-        for j in range(n):
-            row[f"{name}[{j}]"] = math.nan
-    return row
-
-
 def _run_group(ctx: SweepContext, cfg: _Config, items: list, rows: dict) -> None:
     """Run the runs ``items`` = [(run, g, values, fast)] of one configuration; fill ``rows``."""
     from ..simulate import SimulationDiverged
@@ -485,19 +470,18 @@ def _run_group(ctx: SweepContext, cfg: _Config, items: list, rows: dict) -> None
 
 
 def run_batch(ctx: SweepContext, start: int, stop: int):
-    """Runs ``start <= run < stop`` of the sweep as a :class:`pandas.DataFrame` (one row per run, run order).
+    """Runs ``start <= run < stop`` of the sweep as a :class:`pyarrow.Table` (one row per run, run order;
+    the columns of :func:`dfl.sweep.rows.table_schema`, ``table.to_pandas()`` for a frame).
 
     Never raises for a run: a run that diverges has ``status = "diverged"``; one that cannot
     be set up or raises has ``status = "error"`` and the exception in ``message``.
     """
-    import pandas as pd
-
     plan = ctx.plan
     rows: dict[int, dict] = {}
     groups: dict[str, tuple] = {}
     for run in range(start, stop):
         g, values = plan.values(run)
-        rows[run] = _empty_row(plan, run, g, values)
+        rows[run] = empty_row(plan, run, g, values)
         config, fast = SweepPlan.split(values)
         ck = json.dumps(config, sort_keys=True)
         groups.setdefault(ck, (config, []))[1].append((run, g, values, fast))
@@ -514,55 +498,7 @@ def run_batch(ctx: SweepContext, start: int, stop: int):
             for run, *_ in items:
                 if rows[run]["status"] == "error" and not rows[run]["message"]:
                     rows[run]["message"] = text
-    frame = pd.DataFrame([rows[r] for r in range(start, stop)])
-    return normalize_frame(frame, plan)
-
-
-def normalize_frame(frame, plan: SweepPlan):
-    """Fixed column dtypes, so that every chunk has the same schema."""
-    import pandas as pd
-
-    frame["run"] = frame["run"].astype("int64")
-    frame["grid_point"] = frame["grid_point"].astype("int64")
-    frame["agrees_with_drive_loop"] = frame["agrees_with_drive_loop"].astype("boolean")
-    frame["meets_spec"] = frame["meets_spec"].astype(bool)
-    for col in ("status", "message", "verdict", "time_series_verdict"):
-        frame[col] = frame[col].astype(str)
-    for name, _ in METRICS:      # all-NaN chunks (every run failed) must still be float64
-        for col in [name] + [f"{name}[{j}]" for j in range(plan.n_joints)]:
-            if frame[col].dtype != np.float64:
-                frame[col] = frame[col].astype("float64")
-    for col, values in _swept_columns(plan):
-        frame[col] = _typed(frame[col], values)
-    for col in frame.columns:
-        if frame[col].dtype == object:
-            frame[col] = frame[col].map(lambda v: v if isinstance(v, str) else json.dumps(v)).astype(str)
-    del pd
-    return frame
-
-
-def _swept_columns(plan: SweepPlan):
-    """(column, the values it can take or None for real draws) of every swept key."""
-    for key, values in plan.grid:
-        yield key, list(values)
-    for key, par, name, per_joint in plan.random:
-        vals = list(par["choice"]) if name == "choice" else None
-        cols = [f"{key}[{j}]" for j in range(plan.n_joints)] if per_joint else [key]
-        for c in cols:
-            yield c, vals
-
-
-def _typed(series, values):
-    """A swept column with one dtype whatever values a chunk happens to hold."""
-    if values is None:
-        return series if series.dtype == np.float64 else series.astype("float64")
-    if all(isinstance(v, bool) for v in values):
-        return series.astype(bool)
-    if all(isinstance(v, int) and not isinstance(v, bool) for v in values):
-        return series.astype("int64")
-    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
-        return series.astype("float64")
-    return series.map(lambda v: v if isinstance(v, str) else json.dumps(v)).astype(str)
+    return rows_table([rows[r] for r in range(start, stop)], plan)
 
 
 def warm(ctx: SweepContext) -> int:

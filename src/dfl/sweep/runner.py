@@ -28,13 +28,23 @@ from .plan import SweepPlan, plan_sweep
 from .spec import study_data
 from .store import ChunkStore, partial_dir
 
-__all__ = ["run_sweep", "preflight", "SweepResult", "local_cluster", "WORKER_ENV", "default_batch_runs",
+__all__ = ["run_sweep", "preflight", "SweepResult", "local_cluster", "WORKER_ENV", "CLUSTER_CONFIG",
+           "default_batch_runs",
            "sweep_context"]
 
 #: Environment of local worker processes: one BLAS/OpenMP/numba thread each (with the default
 #: OpenBLAS threading two worker processes on a 2-core machine run slower than one).
 WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
               "NUMBA_NUM_THREADS": "1", "MALLOC_TRIM_THRESHOLD_": "65536"}
+#: Dask settings of the local cluster's scheduler, nannies and workers. Their defaults poll for a
+#: dashboard this cluster does not have: every worker samples its stacks every 10 ms for the
+#: profile page, every process checks its event loop every 20 ms and its system load every 0.5 s,
+#: every nanny the memory of its worker every 0.1 s. On a 2-core machine that is ~30 ms of CPU per
+#: second in the driver and ~20 ms per second in each idle worker, taken from the runs; with these
+#: ~7 and ~3 ms. The memory limits still apply (checked every second).
+CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
+                  "distributed.admin.system-monitor.interval": "5s",
+                  "distributed.worker.memory.monitor-interval": "1s"}
 #: Largest batch (runs per task): about 0.25 s of work for the paper's 2 s scenario.
 MAX_BATCH_RUNS = 64
 
@@ -77,7 +87,8 @@ def local_cluster(n_workers: int, **kwargs):
     """A :class:`dask.distributed.LocalCluster` of ``n_workers`` single-threaded worker processes.
 
     Each worker process gets :data:`WORKER_ENV` (one BLAS/OpenMP thread) and inherits this
-    process's environment (``PYTHONPATH`` ...). No dashboard is started. ``kwargs`` go to
+    process's environment (``PYTHONPATH`` ...). No dashboard is started, and the dask settings
+    :data:`CLUSTER_CONFIG` (no profiling, slower health polls) apply. ``kwargs`` go to
     ``LocalCluster``.
     """
     import logging
@@ -92,7 +103,7 @@ def local_cluster(n_workers: int, **kwargs):
     opts = dict(n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=None,
                 silence_logs=logging.ERROR, env=dict(WORKER_ENV))
     opts.update(kwargs)
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": pre}):
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": pre, **CLUSTER_CONFIG}):
         cluster = LocalCluster(**opts)
     try:
         yield cluster
@@ -259,9 +270,9 @@ def _run_on_dask(client, ctx, batches, store, done, total, progress, t0, workers
     futures = [client.submit(run_batch, ctx_future, a, b, pure=False,
                              key=f"dfl-sweep-{ctx.fingerprint[:12]}-{a:09d}-{b:09d}") for a, b in batches]
     try:
-        for fut, frame in as_completed(futures, with_results=True):
+        for fut, table in as_completed(futures, with_results=True):
             a, b = (int(x) for x in fut.key.rsplit("-", 2)[-2:])
-            store.write(frame, a, b)
+            store.write(table, a, b)
             fut.release()
             done += b - a
             if progress is not None:

@@ -109,13 +109,15 @@ class ChunkStore:
             gaps.append((pos, total))
         return gaps
 
-    def write(self, frame, start: int, stop: int) -> Path:
-        """Write the rows of runs ``start..stop-1`` atomically."""
+    def write(self, table, start: int, stop: int) -> Path:
+        """Write the rows of runs ``start..stop-1`` (a :class:`pyarrow.Table`, or a
+        :class:`pandas.DataFrame`) atomically."""
         import pyarrow as pa
         import pyarrow.parquet as pq
 
         path = self.chunks / f"runs-{start:09d}-{stop:09d}.parquet"
-        table = pa.Table.from_pandas(frame, preserve_index=False)
+        if not isinstance(table, pa.Table):
+            table = pa.Table.from_pandas(table, preserve_index=False)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=self.chunks)
         os.close(fd)
         try:
