@@ -234,26 +234,30 @@ def run_sweep(study, out, *, client=None, runs: int | None = None, seed: int | N
     workers = _workers(client)
     size = batch_runs or default_batch_runs(total, len(workers) or 1)
     batches = list(_batches(gaps, size))
-    t0 = time.perf_counter()
-    if progress is not None:
-        progress(done, total, 0.0)
-    if client is None:
-        for a, b in batches:
-            store.write(run_batch(ctx, a, b), a, b)
-            done += b - a
-            if progress is not None:
-                progress(done, total, time.perf_counter() - t0)
-    elif batches:
-        done = _run_on_dask(client, ctx, batches, store, done, total, progress, t0, workers)
-    wall = time.perf_counter() - t0
-    plant = study.plant()
-    with atomic_directory(out, "--out") as tmp:
-        store.finalize(tmp / "runs.parquet", total)
-        summary, files = write_outputs(tmp, plan, ctx, figures=figures,
-                                       run_info={"wall_time_s": wall, "runs_executed": todo,
-                                                 "workers": len(workers), "batch_runs": size,
-                                                 "resumed": bool(resume)},
-                                       arm={"robot": plant.name, "n_joints": int(plant.n)})
+    try:
+        t0 = time.perf_counter()
+        if progress is not None:
+            progress(done, total, 0.0)
+        if client is None:
+            for a, b in batches:
+                store.write(run_batch(ctx, a, b), a, b)
+                done += b - a
+                if progress is not None:
+                    progress(done, total, time.perf_counter() - t0)
+        elif batches:
+            done = _run_on_dask(client, ctx, batches, store, done, total, progress, t0, workers)
+        wall = time.perf_counter() - t0
+        plant = study.plant()
+        with atomic_directory(out, "--out") as tmp:
+            store.finalize(tmp / "runs.parquet", total)
+            summary, files = write_outputs(tmp, plan, ctx, figures=figures,
+                                           run_info={"wall_time_s": wall, "runs_executed": todo,
+                                                     "workers": len(workers), "batch_runs": size,
+                                                     "resumed": bool(resume)},
+                                           arm={"robot": plant.name, "n_joints": int(plant.n)})
+    except BaseException:
+        store.close()           # the chunks stay for --resume; the table begun from them goes
+        raise
     store.remove()
     return SweepResult(out, ["runs.parquet", *files], total, summary, wall, todo)
 

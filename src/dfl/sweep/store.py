@@ -6,8 +6,11 @@ file, then :func:`os.replace`), next to ``sweep-state.json`` (what sweep it is).
 Nothing in that folder claims to be complete: the output directory itself appears
 only when every run is done, in one rename (:func:`dfl._io.atomic_directory`). An
 interrupted sweep leaves the partial folder; ``--resume`` continues from its
-chunks. The final ``runs.parquet`` is streamed from the chunks in run order, one
-row group per chunk, so memory stays flat however many runs there are.
+chunks. The final ``runs.parquet`` is written in run order, one row group per
+chunk, while the sweep runs: each chunk is appended as soon as every run before it
+is there (a chunk that arrives early waits in memory, up to :data:`PENDING_LIMIT`
+chunks, then on disk), so at the end only the last chunks remain to be appended and
+memory stays flat however many runs there are.
 """
 
 from __future__ import annotations
@@ -18,11 +21,16 @@ import re
 import shutil
 import tempfile
 from pathlib import Path
+from typing import Any
 
 __all__ = ["ChunkStore", "partial_dir", "STATE_FILE"]
 
 STATE_FILE = "sweep-state.json"
 _CHUNK = re.compile(r"^runs-(\d{9})-(\d{9})\.parquet$")
+#: The table being written in run order (in the partial folder, a new name for every store).
+_STREAM_PREFIX, _STREAM_SUFFIX = "runs-stream-", ".parquet.tmp"
+#: Chunks that arrived before a chunk preceding them, kept in memory (later ones are read back).
+PENDING_LIMIT = 32
 
 
 def partial_dir(out) -> Path:
@@ -41,6 +49,14 @@ class ChunkStore:
         self.root = Path(root)
         self.state = state
         self.chunks = self.root / "chunks"
+        # the final table in run order: runs before _pos are in it; _pending: start -> (stop, table or
+        # None when it is to be read from its chunk file)
+        self._writer: Any = None           # a pyarrow.parquet.ParquetWriter once a chunk is in
+        self._stream_path: Path | None = None
+        self._schema: Any = None
+        self._pos = 0
+        self._rows = 0
+        self._pending: dict[int, tuple] = {}
 
     # ------------------------------------------------------------------ opening
     @classmethod
@@ -69,6 +85,10 @@ class ChunkStore:
                 raise ValueError(f"--resume: the partial sweep in {root} was started from a different study, seed "
                                  f"or number of runs ({state.get('description', {})}); delete that folder to start "
                                  "this sweep")
+            for old in root.glob(f"{_STREAM_PREFIX}*{_STREAM_SUFFIX}"):     # an interrupted sweep's table
+                old.unlink()
+            for a, b in store.ranges():
+                store._pending[a] = (b, None)
             return store
         if resume:
             raise ValueError(f"--resume: there is no partial sweep into {out} (looked for {root})")
@@ -126,18 +146,49 @@ class ChunkStore:
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise
+        if start >= self._pos:
+            held = sum(t is not None for _, t in self._pending.values())
+            self._pending[start] = (stop, table if held < PENDING_LIMIT else None)
+            self._append_ready()
         return path
 
+    def _append_ready(self) -> None:
+        """Append to the final table every chunk that follows the runs already in it."""
+        import pyarrow.parquet as pq
+
+        while self._pos in self._pending:
+            stop, table = self._pending.pop(self._pos)
+            if table is None:
+                table = pq.read_table(self.chunks / f"runs-{self._pos:09d}-{stop:09d}.parquet")
+            if self._writer is None:
+                fd, name = tempfile.mkstemp(prefix=_STREAM_PREFIX, suffix=_STREAM_SUFFIX, dir=self.root)
+                os.close(fd)
+                self._stream_path = Path(name)
+                self._schema = table.schema
+                self._writer = pq.ParquetWriter(name, self._schema)
+            self._writer.write_table(table.cast(self._schema))
+            self._rows += table.num_rows
+            self._pos = stop
+
+    def close(self) -> None:
+        """Stop writing the final table and delete it (the chunk files stay); after an interruption."""
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+        if self._stream_path is not None:
+            self._stream_path.unlink(missing_ok=True)
+            self._stream_path = None
+        self._pending.clear()
+
     def finalize(self, path, total: int) -> int:
-        """Stream every chunk, in run order, into one parquet file at ``path``; returns the row count.
+        """Complete the final table with the chunks not yet in it and move it to ``path``; returns
+        the row count.
 
         Raises
         ------
         ValueError
             If the chunks do not cover ``0 .. total-1`` exactly once.
         """
-        import pyarrow.parquet as pq
-
         ranges = self.ranges()
         pos = 0
         for a, b in ranges:
@@ -146,20 +197,18 @@ class ChunkStore:
             pos = b
         if pos != total:
             raise ValueError(f"the chunks in {self.chunks} cover {pos} of {total} runs")
-        writer = None
-        rows = 0
-        try:
-            for a, b in ranges:
-                table = pq.read_table(self.chunks / f"runs-{a:09d}-{b:09d}.parquet")
-                if writer is None:
-                    schema = table.schema
-                    writer = pq.ParquetWriter(str(path), schema)
-                writer.write_table(table.cast(schema))
-                rows += table.num_rows
-        finally:
-            if writer is not None:
-                writer.close()
-        return rows
+        for a, b in ranges:
+            if a >= self._pos and a not in self._pending:
+                self._pending[a] = (b, None)
+        self._append_ready()
+        if self._writer is None:
+            return 0
+        self._writer.close()
+        self._writer = None
+        assert self._stream_path is not None and self._pos == total
+        os.replace(self._stream_path, path)
+        self._stream_path = None
+        return self._rows
 
     def remove(self) -> None:
         """Delete the partial folder (it holds only what this store wrote)."""
