@@ -212,7 +212,9 @@ def _envelope_growth(V: np.ndarray, floor: float) -> tuple[float, float, bool]:
     edges = np.linspace(0, m, blocks + 1).astype(int)
     # root mean square per block: as exact as the maximum for a geometric sequence, and
     # steadier for noise (a block maximum of random signs jumps by 2x from block to block)
-    env = np.array([math.sqrt(np.mean(d2[a:b] ** 2)) for a, b in zip(edges[:-1], edges[1:])])
+    # (np.add.reduce / count is np.mean without its per-call overhead: the same sum, the same bits)
+    sq = d2 ** 2
+    env = np.array([math.sqrt(np.add.reduce(sq[a:b]) / (b - a)) for a, b in zip(edges[:-1], edges[1:])])
     centres = 0.5 * (edges[:-1] + edges[1:] - 1)
     if env.max() <= floor:
         return math.nan, math.nan, False

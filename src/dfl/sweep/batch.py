@@ -436,6 +436,16 @@ def _run_group(ctx: SweepContext, cfg: _Config, items: list, rows: dict) -> None
                   BatchOutput(Es, Vas, Sats, Xout, status, info, finfo, stats))
     t_out = np.append(a["t_samples"], cfg.T)
     rho = cfg.spectral_radius
+    # the metrics of every run at once (the reductions run along the time axis as per run: the
+    # same bits); a diverged run's are computed but not used
+    q_all = Xout[:, :, :n]
+    with np.errstate(over="ignore", invalid="ignore"):
+        err_all = a["q_d_out"] - q_all
+        metrics = {"max_abs_error_rad": np.abs(err_all).max(axis=1),
+                   "rms_error_rad": np.sqrt(np.mean(err_all**2, axis=1)),
+                   "max_abs_voltage_V": np.abs(Vas).max(axis=1), "saturated_fraction": np.mean(Sats, axis=1)}
+        peaks = {name: vals.max(axis=1) for name, vals in metrics.items()}
+    columns = {name: [f"{name}[{j}]" for j in range(n)] for name in metrics}
     for i, (run, g, values, fast) in enumerate(good):
         row = rows[run]
         row["spectral_radius"] = rho
@@ -449,17 +459,11 @@ def _run_group(ctx: SweepContext, cfg: _Config, items: list, rows: dict) -> None
             v = classify_failure(failure, spectral_radius=rho)
             row.update(status="diverged", message=v.reason, diverged_at_s=t_fail)
         else:
-            q = Xout[i, :, :n]
-            err = a["q_d_out"] - q
-            v = classify_run(_Series(a["t_samples"], t_out, Vas[i], Sats[i], Es[i], err, q), spectral_radius=rho)
-            metrics = {"max_abs_error_rad": np.abs(err).max(axis=0),
-                       "rms_error_rad": np.sqrt(np.mean(err**2, axis=0)),
-                       "max_abs_voltage_V": np.abs(Vas[i]).max(axis=0),
-                       "saturated_fraction": np.mean(Sats[i], axis=0)}
+            v = classify_run(_Series(a["t_samples"], t_out, Vas[i], Sats[i], Es[i], err_all[i], q_all[i]),
+                             spectral_radius=rho)
             for name, vals in metrics.items():
-                row[name] = float(vals.max())
-                for j in range(n):
-                    row[f"{name}[{j}]"] = float(vals[j])
+                row[name] = float(peaks[name][i])
+                row.update(zip(columns[name], vals[i].tolist()))
             row["status"] = "ok"
             row["meets_spec"] = bool(row["max_abs_error_rad"] <= plan.spec_rad
                                      and v.verdict in ("converged", "bounded"))
