@@ -166,7 +166,8 @@ class ChunkStore:
                 self._stream_path = Path(name)
                 self._schema = table.schema
                 self._writer = pq.ParquetWriter(name, self._schema)
-            self._writer.write_table(table.cast(self._schema))
+            self._writer.write_table(table if table.schema.equals(self._schema, check_metadata=True)
+                                     else table.cast(self._schema))
             self._rows += table.num_rows
             self._pos = stop
 
