@@ -41,3 +41,17 @@ def test_every_public_name_resolves(package):
     assert set(module.__all__) <= set(dir(module))
     with pytest.raises(AttributeError):
         module.no_such_name  # noqa: B018
+
+
+def test_dfl_validate_of_the_builtin_study_imports_neither_pinocchio_nor_scipy_signal_nor_matplotlib():
+    # the validation builds the arm's description, the plant (its inertia check from the DH table's
+    # bounds), the design spec, trajectory and controller; none needs pinocchio's model
+    code = ("import contextlib, io, sys\nfrom dfl.cli import main\nfrom dfl.study import builtin_study_path\n"
+            "with contextlib.redirect_stdout(io.StringIO()) as out:\n"
+            "    assert main(['validate', str(builtin_study_path('puma560'))]) == 0\n"
+            "assert out.getvalue().splitlines()[0].endswith(': valid'), out.getvalue()\n"
+            "print(' '.join(m for m in sys.modules if m.startswith(('pinocchio', 'scipy', 'matplotlib', 'numba'))))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
+    imported = set(out.stdout.split())
+    assert not {m for m in imported if m.split(".")[0] in ("pinocchio", "matplotlib", "numba")}, imported
+    assert not {m for m in imported if m == "scipy.signal" or m.startswith("scipy.signal.")}, imported

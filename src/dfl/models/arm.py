@@ -3,7 +3,10 @@
 An :class:`Arm` wraps a ``pinocchio.Model`` (the description, built once) and one
 ``pinocchio.Data`` (the workspace, reused by every call), following pinocchio's
 model/data split. It can be built from a Denavit-Hartenberg table
-(:meth:`Arm.from_dh`) or from a URDF file (:meth:`Arm.from_urdf`).
+(:meth:`Arm.from_dh`) or from a URDF file (:meth:`Arm.from_urdf`). A DH arm checks its
+table when it is built but builds its pinocchio model on first use (pinocchio is
+imported then): reading its joint count, names and limits, or bounding its inertia
+(:meth:`Arm.inertia_bounds`), as ``dfl validate`` does, needs no pinocchio.
 
 The equation of motion is the paper's eq. (2) in the equivalent form::
 
@@ -22,17 +25,21 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
-import pinocchio as pin
 
+from .._lazy import lazy_module
 from .._validation import as_vector
 from .inertia import check_inertia_tensor
 
 if TYPE_CHECKING:
+    import pinocchio as pin
     from numpy.typing import ArrayLike
 
     from .urdf import LockedJoint, UrdfJoint
 
 __all__ = ["Arm", "DHJoint", "LinkInertia", "check_inertia_tensor"]
+
+if not TYPE_CHECKING:
+    pin = lazy_module("pinocchio")
 
 _REVOLUTE_JOINTS = frozenset({"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"})
 
@@ -133,6 +140,22 @@ def _check_urdf_inertials(root, path) -> None:
         check_inertia_tensor(where, m, com, I)
 
 
+def _checked_limits(joint_limits, n: int) -> np.ndarray:
+    """``joint_limits`` as a float array of shape (n, 2) with lower < upper in every row, rad."""
+    limits = np.asarray(joint_limits, dtype=float)
+    if limits.shape != (n, 2):
+        raise ValueError(f"joint_limits must have shape ({n}, 2), got {limits.shape}")
+    if np.any(np.isnan(limits)) or np.any(limits[:, 0] >= limits[:, 1]):
+        bad = int(np.flatnonzero(~(limits[:, 0] < limits[:, 1]))[0])
+        raise ValueError(f"joint_limits[{bad}] must satisfy lower < upper (rad), got {limits[bad].tolist()}")
+    return limits
+
+
+def _set_model_limits(model: pin.Model, limits: np.ndarray) -> None:
+    model.lowerPositionLimit = limits[:, 0].copy()
+    model.upperPositionLimit = limits[:, 1].copy()
+
+
 class Arm:
     """Rigid serial arm with revolute joints, dynamics by pinocchio.
 
@@ -163,26 +186,27 @@ class Arm:
             if short not in _REVOLUTE_JOINTS:
                 raise ValueError(f"joint {model.names[jid]!r} is of type {short}: only 1-DoF revolute "
                                  "joints (RX, RY, RZ or an unaligned revolute axis) are supported")
-        self.model = model
-        self.data = model.createData()
-        self.name = name
         n = model.nv
         if joint_limits is None:
             limits = np.column_stack([model.lowerPositionLimit, model.upperPositionLimit])
         else:
-            limits = np.asarray(joint_limits, dtype=float)
-            if limits.shape != (n, 2):
-                raise ValueError(f"joint_limits must have shape ({n}, 2), got {limits.shape}")
-            if np.any(np.isnan(limits)) or np.any(limits[:, 0] >= limits[:, 1]):
-                bad = int(np.flatnonzero(~(limits[:, 0] < limits[:, 1]))[0])
-                raise ValueError(f"joint_limits[{bad}] must satisfy lower < upper (rad), got {limits[bad].tolist()}")
-            model.lowerPositionLimit = limits[:, 0].copy()
-            model.upperPositionLimit = limits[:, 1].copy()
+            limits = _checked_limits(joint_limits, n)
+            _set_model_limits(model, limits)
+        self._describe(name, limits, tuple(model.names[1:]))
+        self._model: pin.Model | None = model
+        self._data = model.createData()
+        self._link_frame_ids = tuple(link_frame_ids) if link_frame_ids is not None else ()
+        self._pending_dh: tuple | None = None
+
+    def _describe(self, name: str, limits: np.ndarray, joint_names: tuple[str, ...]) -> None:
+        """The attributes every arm has, whether its pinocchio model is built yet or not."""
+        self.name = name
         limits = limits.copy()
         limits.setflags(write=False)
         self.joint_limits = limits
-        self.joint_names = tuple(model.names[1:])
-        self.link_frame_ids = tuple(link_frame_ids) if link_frame_ids is not None else ()
+        self.joint_names = joint_names
+        n = len(joint_names)
+        self._n = n
         #: For DH-built arms: ``(convention, joints, links)`` as given; None otherwise.
         self.dh: tuple[str, tuple[DHJoint, ...], tuple[LinkInertia, ...]] | None = None
         #: For URDF arms: True per joint that is continuous in the URDF (no position limits), shape (n,).
@@ -194,12 +218,65 @@ class Arm:
         #: For URDF arms: the file read; None otherwise.
         self.urdf_path: str | None = None
 
+    def _build_model(self) -> pin.Model:
+        """Build (on first use) and return the pinocchio model of a DH arm from its checked table."""
+        pending = self._pending_dh
+        assert pending is not None, "an arm without a model has its DH table"
+        convention, joints, inertias, gravity, name = pending
+        model = pin.Model()
+        model.name = name
+        model.gravity = pin.Motion(gravity, np.zeros(3))
+        parent = 0
+        after_prev = pin.SE3.Identity()
+        frame_ids = []
+        parent_frame = 0
+        for i, (joint, (m, c, I)) in enumerate(zip(joints, inertias), start=1):
+            before, after = _dh_placements(joint, convention)
+            jid = model.addJoint(parent, pin.JointModelRZ(), after_prev * before, f"joint{i}")
+            model.appendBodyToJoint(jid, after.act(pin.Inertia(m, c, I)), pin.SE3.Identity())
+            joint_frame = model.addFrame(pin.Frame(f"joint{i}", jid, parent_frame, pin.SE3.Identity(),
+                                                   pin.FrameType.JOINT))
+            fid = model.addFrame(pin.Frame(f"link{i}", jid, joint_frame, after, pin.FrameType.BODY))
+            frame_ids.append(fid)
+            parent_frame = fid
+            parent = jid
+            after_prev = after
+        _set_model_limits(model, self.joint_limits)
+        self._model = model
+        self._data = model.createData()
+        self._link_frame_ids = tuple(frame_ids)
+        self._pending_dh = None
+        return model
+
+    @property
+    def model(self) -> pin.Model:
+        """The description, a ``pinocchio.Model`` (not to be modified); a DH arm builds it on first use."""
+        model = self._model
+        return self._build_model() if model is None else model
+
+    @property
+    def data(self) -> pin.Data:
+        """The workspace, a ``pinocchio.Data`` reused by every call."""
+        if self._model is None:
+            self._build_model()
+        return self._data
+
+    @property
+    def link_frame_ids(self) -> tuple[int, ...]:
+        """Pinocchio frame ids of the link (DH) frames (empty for a URDF arm), for :meth:`forward_kinematics`."""
+        if self._model is None:
+            self._build_model()
+        return self._link_frame_ids
+
     # ------------------------------------------------------------------ construction
     @classmethod
     def from_dh(cls, joints: Sequence[DHJoint], links: Sequence[LinkInertia], *,
                 convention: str = "standard", gravity=(0.0, 0.0, -9.81),
                 joint_limits=None, name: str = "arm") -> "Arm":
         """Build an arm from a DH table and link inertial data.
+
+        The table is checked here; the pinocchio model is built when first needed
+        (:attr:`model`, the dynamics).
 
         Parameters
         ----------
@@ -220,34 +297,26 @@ class Arm:
         if len(joints) == 0:
             raise ValueError("the DH table must have at least one joint")
         g = as_vector("gravity", gravity, 3)
-        model = pin.Model()
-        model.name = name
-        model.gravity = pin.Motion(g, np.zeros(3))
-        parent = 0
-        after_prev = pin.SE3.Identity()
-        frame_ids = []
-        parent_frame = 0
+        if not isinstance(name, str):
+            raise TypeError(f"name must be a str, got {name!r}")
+        inertias = []
         for i, (joint, link) in enumerate(zip(joints, links), start=1):
             for field_name in ("a", "d", "alpha", "offset"):
                 value = getattr(joint, field_name)
                 if not np.isfinite(float(value)):
                     raise ValueError(f"dh[{i - 1}].{field_name} must be finite, got {value}")
-            before, after = _dh_placements(joint, convention)
-            jid = model.addJoint(parent, pin.JointModelRZ(), after_prev * before, f"joint{i}")
-            m, c, I = check_inertia_tensor(f"links[{i - 1}]", link.mass, link.com, link.inertia)
-            inertia_in_link = pin.Inertia(m, c, I)
-            model.appendBodyToJoint(jid, after.act(inertia_in_link), pin.SE3.Identity())
-            joint_frame = model.addFrame(pin.Frame(f"joint{i}", jid, parent_frame, pin.SE3.Identity(),
-                                                   pin.FrameType.JOINT))
-            fid = model.addFrame(pin.Frame(f"link{i}", jid, joint_frame, after, pin.FrameType.BODY))
-            frame_ids.append(fid)
-            parent_frame = fid
-            parent = jid
-            after_prev = after
+            if convention not in ("standard", "modified"):  # (after the first row's numbers, as built)
+                raise ValueError(f"DH convention must be 'standard' or 'modified', got {convention!r}")
+            inertias.append(check_inertia_tensor(f"links[{i - 1}]", link.mass, link.com, link.inertia))
         n = len(joints)
         if joint_limits is None:
-            joint_limits = np.column_stack([np.full(n, -np.pi), np.full(n, np.pi)])
-        arm = cls(model, name=name, joint_limits=joint_limits, link_frame_ids=frame_ids)
+            limits = np.column_stack([np.full(n, -np.pi), np.full(n, np.pi)])
+        else:
+            limits = _checked_limits(joint_limits, n)
+        arm = cls.__new__(cls)
+        arm._describe(name, limits, tuple(f"joint{i}" for i in range(1, n + 1)))
+        arm._model = None
+        arm._pending_dh = (convention, tuple(joints), tuple(inertias), g, name)
         arm.dh = (convention, tuple(joints), tuple(links))
         return arm
 
@@ -301,16 +370,17 @@ class Arm:
 
     def copy(self) -> "Arm":
         """An arm sharing the description but with its own workspace."""
+        model = self.model
         other = object.__new__(Arm)
         other.__dict__.update(self.__dict__)
-        other.data = self.model.createData()
+        other._data = model.createData()
         return other
 
     # ------------------------------------------------------------------ properties
     @property
     def n(self) -> int:
         """Number of joints."""
-        return int(self.model.nv)
+        return self._n
 
     @property
     def gravity_vector(self) -> np.ndarray:
@@ -330,6 +400,34 @@ class Arm:
             params = ChainParameters.from_pinocchio(self.model)
             self.__dict__["_chain_parameters"] = params
         return params
+
+    def inertia_bounds(self) -> tuple[float, float] | None:
+        """Bounds ``(lo, hi)`` on every eigenvalue of ``M(q)``, for every ``q``, kg*m^2, from the DH table alone.
+
+        ``M(q) = sum_i (m_i Jv_i' Jv_i + Jw_i' I_i Jw_i)`` over the links; link ``i`` moves with
+        joints ``1..i``, so its Jacobians have ``i`` nonzero columns: ``Jw_i``'s are unit axes,
+        ``Jv_i``'s are no longer than ``R_i = sum_{k <= i} (|a_k| + |d_k|) + |com_i|`` (a bound on
+        the distance of its centre of mass from any point of those axes, in either DH
+        convention). With ``S_i`` the sum of the absolute entries of ``I_i`` (at least its
+        largest principal moment in size) and ``mu_i = min(0, smallest principal moment)``
+        (``check_inertia_tensor`` lets it be a rounding error below 0)::
+
+            hi = sum_i i (m_i R_i^2 + S_i),    lo = sum_i i mu_i
+
+        Returns None for an arm made from a pinocchio model (URDF, a perturbed copy): evaluate
+        :meth:`mass_matrix` there.
+        """
+        if self.dh is None:
+            return None
+        _, joints, links = self.dh
+        lo = hi = reach = 0.0
+        for i, (joint, link) in enumerate(zip(joints, links), start=1):
+            m, com, inertia = check_inertia_tensor(f"links[{i - 1}]", link.mass, link.com, link.inertia)
+            reach += abs(float(joint.a)) + abs(float(joint.d))
+            R = reach + float(np.linalg.norm(com))
+            hi += i * (m * R * R + float(np.sum(np.abs(inertia))))
+            lo += i * min(0.0, float(np.linalg.eigvalsh(inertia)[0]))
+        return lo, hi
 
     def link_masses(self) -> np.ndarray:
         """Mass of each joint's body, kg, shape (n,)."""

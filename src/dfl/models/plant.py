@@ -24,6 +24,11 @@ from .motors import Motors
 __all__ = ["Plant"]
 
 
+#: Smallest eigenvalue of ``D(q)`` relative to its largest that :meth:`Plant._check_invertible`
+#: accepts from bounds without evaluating ``D`` (the evaluated check refuses at ``1e-12``).
+_CERTAINLY_INVERTIBLE = 1e-9
+
+
 class Plant:
     """An :class:`~dfl.models.arm.Arm` driven by :class:`~dfl.models.motors.Motors`.
 
@@ -55,7 +60,18 @@ class Plant:
         checked at the middle of the joint limits (0 for unlimited joints): a zero
         diagonal entry names the joint; otherwise an eigenvalue below ``1e-12`` of the
         largest names the joint that dominates its direction.
+
+        When the arm bounds its inertia (:meth:`~dfl.models.arm.Arm.inertia_bounds`, a DH
+        arm) and ``D``'s eigenvalues, within ``[lo + min(r^-2 Jm), hi + max(r^-2 Jm)]``, are
+        provably above :data:`_CERTAINLY_INVERTIBLE` times the largest (a thousand times the
+        checks' ``1e-12``, for the rounding of ``M(q)`` and of its eigenvalues), neither
+        check can fail and ``D`` is not evaluated (nor the arm's pinocchio model built).
         """
+        bounds = self.arm.inertia_bounds() if hasattr(self.arm, "inertia_bounds") else None  # (or a stand-in arm)
+        if bounds is not None:
+            rotor = self.motors.reflected_inertia
+            if bounds[0] + float(np.min(rotor)) > _CERTAINLY_INVERTIBLE * (bounds[1] + float(np.max(rotor))):
+                return
         lim = np.asarray(self.arm.joint_limits, dtype=float)
         finite = np.all(np.isfinite(lim), axis=1)
         q = np.zeros(lim.shape[0])
