@@ -253,3 +253,17 @@ def test_limit_check_times_contain_every_velocity_root_scipy_finds(seed):
     at_root = np.min(np.abs(qd) / scale, axis=1) < 1e-9
     at_break = np.min(np.abs(ours[:, None] - breaks[None, :]), axis=1) == 0.0
     assert np.all(at_root | at_break | (ours == until))
+
+
+def test_the_candidate_times_deduplication_is_np_unique_to_the_bit():
+    # _sorted_unique stands in for np.unique (which imports numpy.ma): the same values, the same
+    # signs of zero, on repeats, ties of -0.0 and 0.0, and an empty array
+    from dfl.simulate.trajectory_limits import _sorted_unique
+
+    rng = np.random.default_rng(3)
+    for t in (rng.choice(rng.uniform(0, 2, 40), 200), np.array([0.0, -0.0, 1.0, -0.0, 0.0, 1.0]),
+              np.array([2.0]), np.zeros(0), np.r_[np.linspace(0, 1, 7), np.linspace(0, 1, 13)]):
+        ours, ref = _sorted_unique(t.copy()), np.unique(t)
+        np.testing.assert_array_equal(ours, ref)
+        np.testing.assert_array_equal(np.signbit(ours), np.signbit(ref))
+        assert ours.dtype == ref.dtype

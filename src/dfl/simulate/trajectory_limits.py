@@ -52,7 +52,14 @@ def _pp_candidate_times(breaks: np.ndarray, coefs: np.ndarray, until: float) -> 
         parts.append((starts[sel][:, None] + x)[keep])
     t = np.concatenate(parts)
     t = t[np.isfinite(t)]
-    return np.unique(t[(t >= 0.0) & (t <= until)])
+    return _sorted_unique(t[(t >= 0.0) & (t <= until)])
+
+
+def _sorted_unique(t: np.ndarray) -> np.ndarray:
+    """``np.unique(t)`` of a 1-D array without NaN, computed as np.unique does (sort, drop repeats),
+    without its import of ``numpy.ma`` (~8 ms of ``dfl validate``)."""
+    t = np.sort(t)
+    return t[np.concatenate(([True], t[1:] != t[:-1]))] if t.size else t
 
 
 def check_limits(trajectory: Trajectory, joint_limits, t=None, *, until: float | None = None) -> None:

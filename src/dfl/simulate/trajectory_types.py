@@ -19,10 +19,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .bundles import TrajectorySpec
+if TYPE_CHECKING:  # imported where a kernel spec is made: a trajectory checked by `dfl validate` needs none
+    from .bundles import TrajectorySpec
 
 __all__ = ["Trajectory", "PiecewisePolynomialTrajectory", "QuinticTrajectory", "ViaPointTrajectory",
            "SinusoidTrajectory", "SampledTrajectory", "quintic_hermite", "KIND_PIECEWISE", "KIND_SINUSOID"]
@@ -252,6 +254,8 @@ class PiecewisePolynomialTrajectory(Trajectory):
         return _pp_evaluate(self.breaks, self.coefs, _times(t))
 
     def kernel_spec(self) -> TrajectorySpec:
+        from .bundles import TrajectorySpec
+
         z = np.zeros(self.n_joints)
         # fresh writeable copies: the compiled code is specialised on array flags
         return TrajectorySpec(KIND_PIECEWISE, np.array(self.breaks), np.array(self.coefs), z, z.copy(), z.copy(),
@@ -347,6 +351,8 @@ class SinusoidTrajectory(Trajectory):
         return q, qd, qdd
 
     def kernel_spec(self) -> TrajectorySpec:
+        from .bundles import TrajectorySpec
+
         n = self.n_joints
         return TrajectorySpec(KIND_SINUSOID, np.zeros(2), np.zeros((1, _NCOEF, n)), np.array(self.amplitude),
                 np.array(self.omega), np.array(self.offset), np.array(self.phase))

@@ -241,7 +241,7 @@ class Study:
 
     @cached_property
     def _design_spec(self):
-        from ..design.pipeline import DesignSpec
+        from ..design.spec import DesignSpec  # not design.pipeline: validation runs no design
         d = self.schema.design
 
         def tup(v):
