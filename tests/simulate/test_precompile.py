@@ -26,3 +26,23 @@ def test_wait_line_returns_on_eof_and_on_timeout():
     stream, w = _pipe(None)       # nobody writes, the pipe stays open
     assert not pc._wait_line(stream, pc.PLANT_READY, 0.05)
     os.close(w)
+
+
+def test_the_plant_side_compiles_the_integrator_specialization_the_digital_loop_calls():
+    # digital_run calls _advance with the constant restart=True, which numba types as
+    # Literal[bool](True): the precompile must make that specialization, not one typed bool (a
+    # call from Python) that no loop uses; after it, a digital run adds no _advance specialization
+    from numba import types
+
+    from dfl.simulate import kernels as k
+    from dfl.study import builtin_study_path, load_study
+
+    study = load_study(builtin_study_path("puma560"))
+    plant, model = study.simulation_plants()
+    for _ in pc.compile_plant_side(plant, model):
+        pass
+    made = set(k._advance.signatures)
+    assert any(sig[2] == types.literal(True) for sig in made)
+    assert not any(sig[2] == types.boolean for sig in made)
+    study.simulate_digital(duration=5 * study.simulation_options().Ts_s, output="dense")
+    assert set(k._advance.signatures) == made

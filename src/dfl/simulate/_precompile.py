@@ -13,10 +13,10 @@ other, and loads the other half from the on-disk cache when it gets there:
   (RNEA + CRBA, which both loops need), then the continuous control law (while the
   child is still on the ABA), then the continuous loop.
 
-Measured (``benchmarks/bench_startup.py``, CPU time): the digital loop compiled alone
-takes ≈ 22 s, the continuous ≈ 19 s; with the handshake the child needs ≈ 17 s and
-this process ≈ 16–17 s (including its imports), so on two idle cores both loops are
-compiled in about the time of the longer half.
+Measured (the two-process compile of ``benchmarks/bench_startup.py``, CPU time, medians of
+4 on a loaded machine): the child ≈ 28 s, this process ≈ 20 s (including its imports), so
+on two idle cores both loops are compiled in about the time of the child's half.
+``benchmarks/compile_profile.py`` shows where each process's compile goes.
 
 The handshake is two lines over the child's pipes (``"plant\\n"`` from the child when
 the ABA is in the cache, ``"dynamics\\n"`` to it when the RNEA/CRBA pieces are), each
@@ -57,6 +57,8 @@ def compile_plant_side(plant, model):
 
     A generator: it pauses once, when the right-hand side is compiled (the handshake's signal).
     """
+    from numba import typeof, types
+
     from . import bundles as b
     from . import engine as e
     from . import kernels as k
@@ -67,11 +69,14 @@ def compile_plant_side(plant, model):
     it = b.integrator(np.zeros(2 * n), e.DEFAULT_RTOL, e.DEFAULT_ATOL, e.DEFAULT_Q_BOUND, e.DEFAULT_QD_BOUND)
     k._rhs(0.0, it.x, dyn, None, it.f)
     yield
-    # span 0 returns at once: the call only compiles (the dense-output bundle as digital_run's)
+    # the dense-output bundle as digital_run's; compiled, not called: digital_run passes the
+    # constant True for ``restart``, which numba types as Literal[bool](True), a specialization
+    # of its own (a call from Python, typed bool, compiled one that no loop uses: 4-5 s CPU)
     out = b.DigitalOutput(np.zeros(1), np.zeros((1, 2 * n)), np.zeros((1, n)), np.zeros((1, n)),
                           np.zeros(1, dtype=np.int64))
-    k._advance(0.0, 0.0, True, dyn, None, b.exponential_integrator(n), it,
-               (1, out, 0, np.zeros((7, 2 * n)), np.zeros((4, 4, n))))
+    args = (0.0, 0.0, True, dyn, None, b.exponential_integrator(n), it,
+            (1, out, 0, np.zeros((7, 2 * n)), np.zeros((4, 4, n))))
+    k._advance.compile(tuple(types.literal(True) if a is True else typeof(a) for a in args))
 
 
 def compile_dynamics_side(plant, model) -> None:
