@@ -429,6 +429,52 @@ def test_chart_data_is_thinned_to_the_point_limit(tmp_path):
     assert len(hf._chart_data({"runs": {"digital_tustin": {}}}, tmp_path)["t"]) == hf._CHART_MAX_POINTS
 
 
+def _write_numbered_csv(path, t):
+    """A CSV whose voltage column is the row number, so that the chart's series name the rows it took."""
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["t_s", "V1_V", "error1_rad"])
+        w.writerows([[repr(float(tk)), i, 0.0] for i, tk in enumerate(t)])
+
+
+def _chart_rows(tmp_path, t, ts):
+    _write_numbered_csv(tmp_path / "timeseries_digital_tustin.csv", t)
+    chart = hf._chart_data({"runs": {"digital_tustin": {"Ts_s": ts}}}, tmp_path)
+    return [int(v) for v in chart["panels"][0]["series"][0]]
+
+
+def test_chart_data_a_time_within_1e_9_ts_before_an_instant_is_that_instant(tmp_path):
+    ts = 0.01
+    # rows 2 and 6 sit 1.5e-9 Ts before the instants 0.01 and 0.03 s (beyond the tolerance: still the sample
+    # before), rows 4 and 8 1e-10 Ts and 0.5e-9 Ts before 0.02 and 0.04 s (within it: those instants)
+    t = [0.0, 0.004, 0.01 - 1.5e-9 * ts, 0.012, 0.02 - 1e-10 * ts, 0.024, 0.03 - 1.5e-9 * ts, 0.032,
+         0.04 - 0.5e-9 * ts]
+    assert _chart_rows(tmp_path, t, ts) == [0, 3, 4, 7, 8]
+    # the last row 1.5e-9 Ts before an instant is not a sample of its own; 0.5e-9 Ts before, it is
+    assert _chart_rows(tmp_path, t[:7], ts) == [0, 3, 4]
+    assert _chart_rows(tmp_path, [0.0, 0.005, 0.01 - 0.5e-9 * ts], ts) == [0, 2]
+    # a sample without a row of its own (a gap in the CSV): the first row after it, once
+    assert _chart_rows(tmp_path, [0.0, 0.005, 0.035, 0.04, 0.041], ts) == [0, 2, 3]
+    # a CSV that starts between two instants: its first row, then the first row of each later sample
+    assert _chart_rows(tmp_path, [0.013, 0.017, 0.02, 0.025, 0.031], ts) == [0, 2, 4]
+
+
+def test_chart_data_thinning_at_and_around_the_4000_point_limit(tmp_path):
+    def rows(m, ts=None, per_sample=1):
+        t = np.arange(m * per_sample) * (1e-3 / per_sample)
+        _write_numbered_csv(tmp_path / "timeseries_digital_tustin.csv", t)
+        chart = hf._chart_data({"runs": {"digital_tustin": {"Ts_s": ts}}}, tmp_path)
+        return [round(x * 1e3 * per_sample) for x in chart["t"]]
+
+    assert rows(3999) == list(range(3999))
+    assert rows(4000) == list(range(4000))                  # at the limit: every point
+    assert rows(4001) == list(range(0, 4001, 2))            # one over: every second, 2001 points
+    assert rows(8000) == list(range(0, 8000, 2))            # 4000 points
+    assert rows(8001) == list(range(0, 8001, 3))            # 2667 points
+    # with a sampling period, the samples are thinned (not the rows): 4001 samples of 3 rows each
+    assert rows(4001, ts=1e-3, per_sample=3) == list(range(0, 3 * 4001, 6))
+
+
 def test_chart_data_refuses_what_it_cannot_plot(tmp_path):
     runs = {"runs": {"digital_tustin": {"Ts_s": 0.01}}}
     assert hf._chart_data(runs, tmp_path) is None                       # no CSV

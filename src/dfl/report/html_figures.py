@@ -57,9 +57,21 @@ _CHART_RUNS = ("digital_tustin_long", "digital_tustin")
 #: At most this many points per curve in the interactive chart (the page stays small).
 _CHART_MAX_POINTS = 4000
 
+#: A time within this fraction of the sampling period before a sampling instant k Ts is that instant
+#: (the integrator's round-off of k Ts); a time farther before belongs to the sample before.
+_SAMPLE_TOL = 1e-9
+
 
 def _chart_data(summary: dict, directory: Path) -> dict | None:
-    """Voltages and errors of the Tustin run at its sampling instants, from its CSV, for the zoomable chart."""
+    """Voltages and errors of the Tustin run at its sampling instants, from its CSV, for the zoomable chart.
+
+    With the run's sampling period ``Ts_s`` the chart takes, for each sampling instant ``k Ts`` up to
+    the last time, the first row at or after it (within :data:`_SAMPLE_TOL` ``Ts``): the held voltage is
+    constant over a sample, so one point per sample shows every step. Without one, every row. Of
+    ``m`` such points it keeps every ``s``-th from the first, ``s = ceil(m / 4000)``: at most
+    :data:`_CHART_MAX_POINTS` (4000) per curve, all of them up to that. ``None`` where the directory
+    has no such run or its CSV cannot be plotted.
+    """
     import csv
 
     runs = summary.get("runs") or {}
@@ -82,13 +94,12 @@ def _chart_data(summary: dict, directory: Path) -> dict | None:
         return None
     t = rows[:, 0]
     ts = runs[name].get("Ts_s")
-    if ts:   # the held voltage is constant over a sample: one point per sample shows every step
-        k = np.arange(0, int(np.floor(t[-1] / ts + 1e-9)) + 1)
-        idx = np.unique(np.clip(np.searchsorted(t, k * ts - 1e-9 * ts), 0, len(t) - 1))
+    if ts:   # the last sampling instant at or before each time; the first row of each sample
+        sample = np.floor(t / ts + _SAMPLE_TOL)
+        idx = np.flatnonzero(np.diff(sample, prepend=-np.inf) > 0)
     else:
         idx = np.arange(len(t))
-    if idx.size > _CHART_MAX_POINTS:
-        idx = idx[:: int(np.ceil(idx.size / _CHART_MAX_POINTS))]
+    idx = idx[:: int(np.ceil(idx.size / _CHART_MAX_POINTS))]   # the smallest stride within the limit
 
     def col(i):
         return [float(f"{x:.4g}") for x in rows[idx, i]]
