@@ -122,6 +122,10 @@ TESTS = {
     "src/dfl/report/reproduce.py": ["tests/report/test_reproduce_built.py"],
     # a hand-written page, not a reproduce run (needs Chromium: without one the check is skipped)
     "src/dfl/report/browser.py": ["tests/report/test_browser.py"],
+    # the sweep's table cells and sentences on hand-built summaries (tests/sweep runs a sweep)
+    "src/dfl/report/sweep_text.py": ["tests/report/test_sweep_text.py"],
+    # hold_pose on the paper's study (the figure list has no mutant)
+    "src/dfl/report/scenario.py": ["tests/report/test_reproduce_built.py"],
     # the study validation: its mirrored tests (tests/study, the fastest to fail), the value checks, the whole
     # files, the command line's bad inputs and the [sweep] validation
     **{f"src/dfl/study/{m}.py": ["tests/study", "tests/test_study_validation.py", "tests/test_bad_inputs.py",
@@ -159,6 +163,8 @@ TARGETS = [
      r"|SensitivityTable\.(cell|to_list))$"),
     ("report/inductance text", "src/dfl/report/inductance.py", r"^(inductance_section|insert_section)$"),
     ("report/browser", "src/dfl/report/browser.py", None),
+    ("report/sweep_text", "src/dfl/report/sweep_text.py", None),
+    ("report/scenario", "src/dfl/report/scenario.py", None),
     ("report/html", "src/dfl/report/html.py", r"^(?!sweep_context|render_sweep_html)"),
     ("report/html_format", "src/dfl/report/html_format.py", None),
     ("report/html_metadata", "src/dfl/report/html_metadata.py", None),
