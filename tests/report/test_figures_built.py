@@ -5,6 +5,7 @@ import dataclasses
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 from synthetic_runs import make_run
 
 from dfl.report import figures as rf
@@ -122,6 +123,18 @@ def test_output_figure_with_one_or_several_desired_curves():
     assert rf.plot_output(run).axes[0].get_title() == "Output trajectory"
 
 
+def test_output_figure_draws_joint_1s_desired_curve_for_all():
+    # joint 2's desired curve 0.1 % of the span off joint 1's: within the 0.5 % the two coincide at
+    run = make_run(0.3, error=1e-3, n=2)
+    q_d = np.column_stack([run.t, run.t + 1e-3 * float(np.ptp(run.t))])
+    run = dataclasses.replace(run, q_d=q_d)
+    assert rf.coinciding_joints(q_d) == [[0, 1]]
+    lines = rf.plot_output(run).axes[0].get_lines()
+    assert [ln.get_label() for ln in lines] == ["joint 1", "joint 2", "desired q_d (all joints)"]
+    np.testing.assert_array_equal(lines[2].get_xdata(), run.t)
+    np.testing.assert_array_equal(lines[2].get_ydata(), q_d[:, 0])
+
+
 def test_motor_voltage_figure_steps_and_limits():
     run = make_run(0.3, V=2.0, n=3)
     run = _set(run, "V", 2, -5.0)
@@ -221,6 +234,25 @@ def test_every_axes_has_its_grid():
     figs = [rf.plot_tracking_error(run), rf.plot_output(run), rf.plot_motor_voltages(run), rf.plot_load_torques(run),
             rf.plot_long_horizon({"a": run, "b": run})]
     for fig in figs:
+        for ax in fig.axes:
+            lines = ax.xaxis.get_gridlines() + ax.yaxis.get_gridlines()
+            assert lines and all(gl.get_visible() for gl in lines), fig
+
+
+@pytest.mark.filterwarnings("error")
+def test_figures_are_built_without_warnings():
+    # a matplotlib warning (a grid switched off with line properties given, a bad style) fails the test
+    run = make_run(0.3, error=1e-3, n=2)
+
+    def evaluate(tt):
+        tt = np.asarray(tt)
+        return np.column_stack([tt, 2 * tt]), np.ones((tt.size, 2)), np.zeros((tt.size, 2))
+
+    figs = [rf.plot_desired_trajectory(SimpleNamespace(evaluate=evaluate), run.t), rf.plot_tracking_error(run),
+            rf.plot_output(run), rf.plot_motor_voltages(run, V_max=[40.0, 30.0]), rf.plot_load_torques(run),
+            rf.plot_long_horizon({"a": run, "b": run}, V_max=[40.0, 30.0], paper_horizon_s=0.1)]
+    for fig in figs:
+        fig.canvas.draw()   # the layout, drawn
         for ax in fig.axes:
             lines = ax.xaxis.get_gridlines() + ax.yaxis.get_gridlines()
             assert lines and all(gl.get_visible() for gl in lines), fig

@@ -115,11 +115,16 @@ def _solid_legend_handles(leg, lines) -> None:
             handle.set_linestyle("-")
 
 
+def _grid(ax) -> None:
+    """The faint grid of every axes."""
+    ax.grid(True, alpha=0.3)
+
+
 def _figure(rows=1, height=3.4):
     fig = Figure(figsize=(7.5, height * rows), layout="constrained")
     axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
     for ax in axes:
-        ax.grid(True, alpha=0.3)
+        _grid(ax)
     return fig, axes
 
 
@@ -254,7 +259,7 @@ def plot_long_horizon(runs: dict, V_max=None, paper_horizon_s: float | None = No
                 top.axhline(level, color="k", lw=0.8, ls=":")
                 top.axhline(-level, color="k", lw=0.8, ls=":")
         for ax in (top, bottom):
-            ax.grid(True, alpha=0.3)
+            _grid(ax)
             if paper_horizon_s is not None:
                 ax.axvline(paper_horizon_s, color="0.4", lw=1.0, ls="--")
         top.set_title(f"{title}, {float(r.t[-1]):g} s" + (f" (dashed: the paper's {paper_horizon_s:g} s)"
