@@ -4,6 +4,7 @@ table's verdicts, the page height and the screenshot), every value known from th
 
 import io
 import os
+import shutil
 
 import pytest
 
@@ -93,7 +94,49 @@ def test_check_page_reports_what_the_page_holds(need_browser, tmp_path, monkeypa
     with Image.open(io.BytesIO(first.screenshot)) as img:
         assert img.size == (640, 480)                                     # the first viewport only
     assert first.actions == {}
-    assert len(profiles) == 2 and not any(os.path.exists(p) for p in profiles)   # each profile removed
+
+    def remove_profile(p):   # the profile gone before check_page removes it: no error, the result returned
+        shutil.rmtree(profiles[-1])
+        return {"online": p.evaluate("navigator.onLine")}
+
+    default = browser.check_page(page, full_page=False, actions=remove_profile)
+    with Image.open(io.BytesIO(default.screenshot)) as img:
+        assert img.size == (1280, 800)                                    # the default viewport
+    assert default.actions == {"online": False}                           # the page is loaded offline
+    assert default.figures == 2 and default.claim_verdicts == ["agrees", "does not hold"]
+    assert len(profiles) == 3 and not any(os.path.exists(p) for p in profiles)   # each profile removed
+
+
+def test_a_page_that_does_not_finish_loading_times_out(need_browser, tmp_path, monkeypatch):
+    import tempfile
+
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+    profiles = []
+    mkdtemp = tempfile.mkdtemp
+    monkeypatch.setattr(browser.tempfile, "mkdtemp", lambda **kw: profiles.append(mkdtemp(**kw)) or profiles[-1])
+    page = tmp_path / "lazy.html"   # an image far below the viewport, loaded lazily: never complete
+    page.write_text(f'<!doctype html><html><body><div style="height:20000px"></div>'
+                    f'<img loading="lazy" alt="far" src="data:image/png;base64,{_PNG}"></body></html>')
+    with pytest.raises(PlaywrightTimeout, match="Timeout 1500ms exceeded"):
+        browser.check_page(page, timeout_s=1.5)
+    assert len(profiles) == 1 and not os.path.exists(profiles[0])          # removed after the error too
+
+
+def test_without_playwright_is_an_error(monkeypatch, tmp_path):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "playwright.sync_api", None)          # import fails
+    with pytest.raises(RuntimeError, match=r"the playwright Python package is needed \(pip install -e '\.\[test\]'\)"):
+        browser.check_page(tmp_path / "x.html")
+
+
+def test_an_empty_page_check_has_seen_nothing():
+    seen = browser.PageCheck()
+    assert seen.figures == 0 and seen.page_height == 0 and seen.screenshot == b""
+    assert seen.console_errors == seen.failed_requests == seen.images == seen.svgs == seen.canvases == []
+    assert seen.claim_verdicts == seen.claim_verdicts_long == [] and seen.actions == {}
+    assert browser.PageCheck().images is not seen.images                  # each its own list
 
 
 def test_flags_keep_chromium_offline_and_headless():

@@ -114,7 +114,8 @@ def check_page(html_path, *, width: int = 1280, height: int = 800, executable: s
     executable : str, optional
         Chromium binary (default :func:`find_chromium`).
     timeout_s : float
-        Limit for loading the page, s.
+        Limit for loading the page, and again for its images to complete, s (playwright's
+        ``TimeoutError`` beyond it).
     full_page : bool
         Screenshot the whole page (True) or the first viewport (``width`` x ``height``).
     actions : callable(page) -> dict, optional
@@ -139,6 +140,7 @@ def check_page(html_path, *, width: int = 1280, height: int = 800, executable: s
     if executable is None:
         raise RuntimeError("no Chromium found (install Debian's chromium package, or set DFL_CHROMIUM)")
     url = Path(html_path).resolve().as_uri()
+    timeout_ms = timeout_s * 1e3   # playwright's unit, for the load and for the images
     result = PageCheck()
     profile = tempfile.mkdtemp(prefix="dfl-chromium-")
     try:
@@ -158,9 +160,9 @@ def check_page(html_path, *, width: int = 1280, height: int = 800, executable: s
                         result.failed_requests.append(f"{request.url[:120]}: leaves the page (not offline)")
 
                 page.on("request", outside)
-                page.goto(url, wait_until="load", timeout=timeout_s * 1e3)
+                page.goto(url, wait_until="load", timeout=timeout_ms)
                 page.wait_for_function("() => Array.from(document.images).every(i => i.complete)",
-                                       timeout=timeout_s * 1e3)
+                                       timeout=timeout_ms)
                 probe = page.evaluate(_PROBE)
                 result.images = probe["images"]
                 result.svgs = probe["svgs"]
