@@ -153,6 +153,30 @@ def test_motor_voltage_figure_steps_and_limits():
     assert ax.get_legend().get_title().get_text() == "all 2 joints' curves coincide: one line, dashed in the 2 colours"
 
 
+def _style(ln):
+    return ln.get_color(), ln.get_linewidth(), ln.get_linestyle()
+
+
+def test_voltage_limit_lines_and_their_legend_entry_look_alike():
+    run = make_run(0.3, V=2.0, n=2)
+    (ax,) = rf.plot_motor_voltages(run, V_max=[40.0, 30.0]).axes
+    limits = [ln for ln in ax.get_lines() if list(ln.get_xdata()) == [0, 1]]
+    (entry,) = [ln for ln in ax.get_lines() if ln.get_label() == "+-V_max"]
+    assert len(limits) == 4 and {_style(ln) for ln in limits} == {_style(entry)} == {("k", 0.8, ":")}
+    assert list(entry.get_xdata()) == [] and list(entry.get_ydata()) == []      # a legend entry, nothing drawn
+    handle = ax.get_legend().legend_handles[[t.get_text() for t in ax.get_legend().get_texts()].index("+-V_max")]
+    assert _style(handle) == _style(entry)
+    top = rf.plot_long_horizon({"a": run}, V_max=[40.0, 30.0]).axes[0]        # the same lines there
+    assert [_style(ln) for ln in top.get_lines() if list(ln.get_xdata()) == [0, 1]] == [_style(entry)] * 4
+
+
+def test_long_horizon_figure_is_6_inches_wide_per_run():
+    run = make_run(0.3, n=2)
+    assert tuple(rf.plot_long_horizon({"a": run, "b": run, "c": run}).get_size_inches()) == (18.0, 6.4)
+    assert tuple(rf.plot_long_horizon({"a": run}).get_size_inches()) == (6.0, 6.4)
+    assert tuple(rf.plot_long_horizon({}).get_size_inches()) == (6.0, 6.4)      # one empty column
+
+
 def test_load_torque_figure():
     run = make_run(0.2, tau=(10.0, 2.0), n=2)
     (ax,) = rf.plot_load_torques(run).axes

@@ -115,6 +115,17 @@ def _solid_legend_handles(leg, lines) -> None:
             handle.set_linestyle("-")
 
 
+#: The voltage limits +-V_max: thin dotted black lines, and their legend entry.
+_LIMIT_STYLE = {"color": "k", "lw": 0.8, "ls": ":"}
+
+
+def _voltage_limits(ax, V_max) -> None:
+    """Lines at ``+-V_max`` (V), one pair per distinct limit."""
+    for level in np.unique(np.asarray(V_max, dtype=float)):
+        ax.axhline(level, **_LIMIT_STYLE)
+        ax.axhline(-level, **_LIMIT_STYLE)
+
+
 def _grid(ax) -> None:
     """The faint grid of every axes."""
     ax.grid(True, alpha=0.3)
@@ -211,11 +222,8 @@ def plot_motor_voltages(result, V_max=None, title: str = "Motor voltages") -> Fi
     style = {"drawstyle": "steps-post"} if getattr(result, "kind", "") == "digital" else {}
     lines = _joint_lines(ax, result.t, result.V, **style)
     if V_max is not None:
-        V_max = np.asarray(V_max, dtype=float)
-        for level in np.unique(V_max):
-            ax.axhline(level, color="k", lw=0.8, ls=":")
-            ax.axhline(-level, color="k", lw=0.8, ls=":")
-        ax.plot([], [], "k:", lw=0.8, label="+-V_max")
+        _voltage_limits(ax, V_max)
+        ax.plot([], [], label="+-V_max", **_LIMIT_STYLE)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("motor voltage V (V)")
     ax.set_title(title)
@@ -255,9 +263,7 @@ def plot_long_horizon(runs: dict, V_max=None, paper_horizon_s: float | None = No
         if c == 0:
             first_lines, first_V = lines, np.asarray(r.V)
         if V_max is not None:
-            for level in np.unique(np.asarray(V_max, dtype=float)):
-                top.axhline(level, color="k", lw=0.8, ls=":")
-                top.axhline(-level, color="k", lw=0.8, ls=":")
+            _voltage_limits(top, V_max)
         for ax in (top, bottom):
             _grid(ax)
             if paper_horizon_s is not None:
