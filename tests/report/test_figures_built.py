@@ -253,6 +253,21 @@ def test_save_figure_size(tmp_path):
         assert b.size == (round(7.5 * 50), round(3.4 * 50))
 
 
+def test_figure_sizes():
+    run = make_run(0.1, n=2)
+
+    def evaluate(tt):
+        tt = np.asarray(tt)
+        return np.column_stack([tt, 2 * tt]), np.ones((tt.size, 2)), np.zeros((tt.size, 2))
+
+    # one 7.5 x 3.4 in axes per run figure; the desired trajectory's three panels 2.4 in tall each
+    for fig in (rf.plot_tracking_error(run), rf.plot_output(run), rf.plot_motor_voltages(run),
+                rf.plot_load_torques(run)):
+        assert tuple(fig.get_size_inches()) == (7.5, 3.4)
+    assert tuple(rf.plot_desired_trajectory(SimpleNamespace(evaluate=evaluate), run.t).get_size_inches()) == \
+        (7.5, 3 * 2.4)
+
+
 def test_every_axes_has_its_grid():
     run = make_run(0.3, error=1e-3, n=2)
     figs = [rf.plot_tracking_error(run), rf.plot_output(run), rf.plot_motor_voltages(run), rf.plot_load_torques(run),

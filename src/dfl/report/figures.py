@@ -181,7 +181,7 @@ def plot_tracking_error(result, title: str = "Tracking error") -> Figure:
     """
     fig = _per_joint_figure(result, result.error, "error q_d - q (rad)", title)
     err = np.asarray(result.error, dtype=float)
-    peak = float(np.max(np.abs(err))) if err.size else 0.0
+    peak = float(np.max(np.abs(err), initial=0.0))
     if peak < ROUND_OFF_RAD:
         fig.axes[0].text(0.5, 0.04, f"round-off only: max |e| = {peak:.1e} rad (below {ROUND_OFF_RAD:g} rad)",
                          transform=fig.axes[0].transAxes, ha="center", va="bottom", fontsize="small",
