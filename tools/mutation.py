@@ -428,6 +428,17 @@ def _pytest_args(tests: list[str]) -> list[str]:
     return ["-q", "-x", "-p", "no:cacheprovider", "--no-header", "-o", "addopts=", "--hypothesis-seed=0", *tests]
 
 
+def _concurrency() -> list[str]:
+    """Coverage's ``concurrency``: threads, and greenlets where the library is installed -- playwright's
+    sync API runs the code inside ``with sync_playwright()`` in a greenlet, whose lines a plain trace
+    misses (they would count as executed by no test and survive without a run)."""
+    try:
+        import greenlet  # noqa: F401
+    except ImportError:
+        return ["thread"]
+    return ["thread", "greenlet"]
+
+
 def _child(tmp: Path, tests: list[str], coverage_of: Path | None, data_file: Path | None) -> int:
     """In the forked child: run pytest on the scratch copy ``tmp`` (its ``src`` first on the path)."""
     os.setpgid(0, 0)
@@ -444,7 +455,8 @@ def _child(tmp: Path, tests: list[str], coverage_of: Path | None, data_file: Pat
     if coverage_of is None:
         return int(pytest.main(_pytest_args(tests)))
     import coverage
-    cov = coverage.Coverage(data_file=str(data_file), include=[str(coverage_of)], branch=False)
+    cov = coverage.Coverage(data_file=str(data_file), include=[str(coverage_of)], branch=False,
+                            concurrency=_concurrency())
     cov.start()
     try:
         rc = int(pytest.main(_pytest_args(tests), plugins=[_TestContexts(cov)]))
