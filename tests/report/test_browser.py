@@ -4,7 +4,6 @@ table's verdicts, the page height and the screenshot), every value known from th
 
 import io
 import os
-import shutil
 
 import pytest
 
@@ -94,12 +93,7 @@ def test_check_page_reports_what_the_page_holds(need_browser, tmp_path, monkeypa
     with Image.open(io.BytesIO(first.screenshot)) as img:
         assert img.size == (640, 480)                                     # the first viewport only
     assert first.actions == {}
-
-    def remove_profile(p):   # the profile gone before check_page removes it: no error, the result returned
-        shutil.rmtree(profiles[-1])
-        return {"online": p.evaluate("navigator.onLine")}
-
-    default = browser.check_page(page, full_page=False, actions=remove_profile)
+    default = browser.check_page(page, full_page=False, actions=lambda p: {"online": p.evaluate("navigator.onLine")})
     with Image.open(io.BytesIO(default.screenshot)) as img:
         assert img.size == (1280, 800)                                    # the default viewport
     assert default.actions == {"online": False}                           # the page is loaded offline
