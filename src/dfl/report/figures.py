@@ -152,13 +152,14 @@ def plot_desired_trajectory(trajectory, t) -> Figure:
     q_d, qd_d, qdd_d = trajectory.evaluate(t)
     fig, axes = _figure(3, 2.4)
     groups = coinciding_joints(q_d, qd_d, qdd_d)
+    panels = []
     for ax, Y, label in zip(axes, (q_d, qd_d, qdd_d), ("q_d (rad)", "qd_d (rad/s)", "qdd_d (rad/s^2)")):
-        lines = _joint_lines(ax, t, Y)
-        if groups:
-            _mark_coinciding(lines, groups)
+        panels.append(_joint_lines(ax, t, Y))
         ax.set_ylabel(label)
+    for lines in panels[1:]:   # the first panel's lines are marked with its legend
+        _mark_coinciding(lines, groups)
     axes[0].set_title("Desired trajectory")
-    _legend(axes[0], axes[0].get_lines(), groups, q_d.shape[1], ncol=3, fontsize="small")
+    _legend(axes[0], panels[0], groups, q_d.shape[1], ncol=3, fontsize="small")
     axes[-1].set_xlabel("time (s)")
     return fig
 
