@@ -45,6 +45,8 @@ def test_grid_rows_cells():
                       "rho": "n/a", "within": "n/a", "meets": "n/a", "ci": "",
                       "q05": "n/a", "q50": "n/a", "q95": "n/a", "qmax": "n/a"}
     assert st.grid_rows({"grid_points": [_point(1, {}, ci=())]})[0]["ci"] == ""     # no interval stored
+    for ci in ((0.2, None), (None, 0.4)):                                            # an end unknown
+        assert st.grid_rows({"grid_points": [_point(1, {}, ci=ci)]})[0]["ci"] == ""
     assert st.grid_rows({"grid_points": []}) == []
 
 

@@ -43,7 +43,8 @@ def grid_rows(summary: dict) -> list[dict]:
 
     Each row: ``grid_point``, ``label``, ``runs``, ``status`` (ok / diverged / error), ``status_counts``,
     ``verdicts`` (text), ``verdict_counts`` (the nonzero ones), ``rho``, ``within``, ``meets``, ``ci``
-    (the 95 % Wilson interval, text) and ``q05``, ``q50``, ``q95``, ``qmax`` (max |e|, mrad, text).
+    (the 95 % Wilson interval, text; empty unless both ends are known) and ``q05``, ``q50``, ``q95``,
+    ``qmax`` (max |e|, mrad, text).
     """
     rows = []
     for p in summary["grid_points"]:
@@ -57,7 +58,7 @@ def grid_rows(summary: dict) -> list[dict]:
             "verdicts": ", ".join(f"{k} {v}" for k, v in counts.items()) or "-", "verdict_counts": counts,
             "rho": "n/a" if p["spectral_radius"] is None else f"{p['spectral_radius']:.4f}",
             "within": _pct(p["fraction_within_spec"]), "meets": _pct(p["fraction_meeting_spec"]),
-            "ci": f"{100 * ci[0]:.1f}-{100 * ci[1]:.1f} %" if ci and ci[0] is not None else "",
+            "ci": f"{100 * ci[0]:.1f}-{100 * ci[1]:.1f} %" if ci and None not in ci else "",
             **{k: (f"{q[name] * 1e3:.3g}" if q else "n/a")
                for k, name in (("q05", "0.05"), ("q50", "0.5"), ("q95", "0.95"), ("qmax", "max"))}})
     return rows
