@@ -121,3 +121,105 @@ def test_bode_per_joint_bandwidths():
     ax_m = plot_closed_loop_bode(r).axes[0]
     assert len(_joint_lines(ax_m)) == 2
     assert len([ln for ln in ax_m.get_lines() if ln.get_label().startswith("bandwidth")]) == 2
+
+
+# ----------------------------------------------------------------------------- checked against the numbers
+def _small(**kw):
+    return run_design(DesignSpec(Kp=[1000.0], Kd=[44.72], n_joints=1, methods=("tustin",), delays=(0,),
+                                 compare_Ts=(), **kw))
+
+
+def test_bode_level_line_is_the_spec_drop_or_half_power():
+    from dfl.design.frequency import HALF_POWER_DB
+
+    for spec, level in (({}, -3.0), ({"bandwidth_dbdrop": -6.0}, -6.0), ({"bandwidth_dbdrop": None}, HALF_POWER_DB)):
+        ax_m = plot_closed_loop_bode(_small(**spec)).axes[0]
+        (line,) = [ln for ln in ax_m.get_lines() if ln.get_label().endswith(" dB")]
+        assert list(line.get_ydata()) == [level, level] and line.get_label() == f"{level:.2f} dB"
+    assert f"{HALF_POWER_DB:.2f}" == "-3.01"
+
+
+def _closed(x, y):
+    """The curve is the whole unit circle: on it, from z = 1 back to z = 1, no gap wider than 1 degree."""
+    z = np.asarray(x) + 1j * np.asarray(y)
+    np.testing.assert_allclose(np.abs(z), 1.0, atol=1e-12)
+    assert abs(z[0] - 1.0) < 1e-12 and abs(z[-1] - 1.0) < 1e-12
+    ang = np.unwrap(np.angle(z))
+    return ang[-1] - ang[0] == pytest.approx(2 * np.pi, abs=1e-9) and np.max(np.diff(ang)) < np.radians(1.0)
+
+
+def test_z_plane_circles_and_real_axis(result):
+    fig = plot_z_plane(result, methods=("tustin",), delays=(0,))
+    (ax,) = fig.axes
+    (ins,) = ax.child_axes
+    circle = next(ln for ln in ax.get_lines() if ln.get_label() == "unit circle |z| = 1")
+    assert _closed(circle.get_xdata(), circle.get_ydata())
+    inset_circle = max(ins.get_lines(), key=lambda ln: len(ln.get_xdata()))
+    assert _closed(inset_circle.get_xdata(), inset_circle.get_ydata())
+
+    def horizontal(a):   # axhline: x data [0, 1] in axes coordinates, y at the level
+        return [list(ln.get_ydata()) for ln in a.get_lines() if list(ln.get_xdata()) == [0, 1]]
+
+    assert horizontal(ax) == [[0.0, 0.0]] and horizontal(ins) == [[0.0, 0.0]]   # the real axis, Im z = 0
+    assert [list(ln.get_xdata()) for ln in ax.get_lines() if list(ln.get_ydata()) == [0, 1]] == [[0.0, 0.0]]
+
+
+def test_z_plane_of_a_list_of_analyses(result):
+    pool = [result.analysis("tustin", 0), result.analysis("backward", 0)]
+    labels = [ln.get_label() for ln in plot_z_plane(pool).axes[0].get_lines()]
+    assert [lb for lb in labels if lb.startswith("poles:")] == ["poles: tustin, d = 0, Ts = 0.01 s",
+                                                              "poles: backward, d = 0, Ts = 0.01 s"]
+    for bad in ([], [pool[0], 1], "tustin"):
+        with pytest.raises(ValueError, match="source must be a DesignResult, a LoopAnalysis or a non-empty"):
+            plot_z_plane(bad)
+
+
+@pytest.mark.parametrize("method, d", [("tustin", 0), ("backward", 1)])
+def test_step_between_samples_is_the_double_integrator_under_the_held_input(result, method, d):
+    from scipy import signal
+
+    s = step_comparison_data(result, method, 0, d, t_final=0.1, amplitude=0.5)
+    ts = result.controllers[method].Ts
+    # the input the plant gets over each sample, v[k - d], on the fine grid; then scipy's ZOH simulation of
+    # q'' = v from rest (lsim with interp=False holds each input value until the next time)
+    k = np.minimum(np.floor(s.t / ts + 1e-9).astype(int), len(s.u_samples) - 1)
+    v = np.concatenate([np.zeros(d), s.u_samples])[k]
+    _, y, _ = signal.lsim(signal.lti([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]]), v, s.t,
+                          interp=False)
+    scale = float(np.max(np.abs(y)))
+    np.testing.assert_allclose(s.y_digital, y, rtol=0, atol=1e-12 * scale)   # found: 2.5e-15 relative
+    assert s.amplitude == 0.5
+
+
+def test_step_data_grid_and_amplitude(result):
+    s = step_comparison_data(result, "tustin", t_final=0.05)            # Ts = 0.01 s: 6 instants, 5 samples
+    np.testing.assert_allclose(s.t_samples, np.arange(6) * 0.01, rtol=0, atol=1e-15)
+    assert s.t.size == 5 * 20 + 1                                       # 20 points a sample by default
+    np.testing.assert_allclose(np.diff(s.t), 0.01 / 20, rtol=0, atol=1e-15)
+    assert step_comparison_data(result, "tustin", t_final=0.05, points_per_sample=3).t.size == 5 * 3 + 1
+    double = step_comparison_data(result, "tustin", t_final=0.05, amplitude=-2.0)
+    for name in ("y_continuous", "y_digital", "y_samples", "u_samples"):
+        np.testing.assert_allclose(getattr(double, name), -2.0 * getattr(s, name), rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize("kw, message", [
+    ({"amplitude": 0.0}, "amplitude must be a finite nonzero number"),
+    ({"amplitude": float("nan")}, "amplitude must be a finite nonzero number"),
+    ({"amplitude": "1"}, "amplitude must be a finite nonzero number"),
+    ({"t_final": float("inf")}, "t_final must be a finite number > 0 s"),
+    ({"points_per_sample": 1}, "points_per_sample must be an integer >= 2"),
+    ({"points_per_sample": True}, "points_per_sample must be an integer >= 2"),
+    ({"points_per_sample": 2.0}, "points_per_sample must be an integer >= 2"),
+])
+def test_step_data_bad_input(result, kw, message):
+    with pytest.raises(ValueError, match=message):
+        step_comparison_data(result, **kw)
+
+
+def test_step_figure_defaults_name_joint_1_without_delay(result):
+    ax_y, _ = plot_step_comparison(result, t_final=0.05).axes
+    assert ax_y.get_ylabel() == "joint 1 position q (rad)"
+    assert ax_y.get_title() == "Step of 1 rad: continuous vs digital, Ts = 0.01 s"
+    labels = [ln.get_label() for ln in ax_y.get_lines()]
+    assert labels[1] == "digital loop (tustin, d = 0), exact ZOH"
+    assert plot_step_comparison(result, joint=2, t_final=0.05).axes[0].get_ylabel() == "joint 3 position q (rad)"

@@ -179,7 +179,7 @@ def _z_zoom_inset(ax, analysis: LoopAnalysis, marks, center: complex, drive_pole
                   half_width: float = 0.08) -> None:
     """Inset of the z-plane around ``center``: controller pole, ZOH zero, closed-loop and drive-loop poles."""
     center = complex(center)
-    pts = np.concatenate([np.asarray(p, dtype=complex).ravel() for p, _ in marks] or [np.zeros(0, complex)])
+    pts = np.concatenate([np.asarray(p, dtype=complex).ravel() for p, _ in marks])   # the poles at least
     near = pts[np.abs(pts - center) < 0.25]
     if near.size:   # wide enough for every point near the centre, e.g. the drive-loop pole at -1.05
         half_width = max(half_width, 1.3 * float(np.max(np.abs(near - center))))
