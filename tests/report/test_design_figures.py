@@ -223,3 +223,29 @@ def test_step_figure_defaults_name_joint_1_without_delay(result):
     labels = [ln.get_label() for ln in ax_y.get_lines()]
     assert labels[1] == "digital loop (tustin, d = 0), exact ZOH"
     assert plot_step_comparison(result, joint=2, t_final=0.05).axes[0].get_ylabel() == "joint 3 position q (rad)"
+
+
+def test_step_data_arrays_are_read_only(result):
+    s = step_comparison_data(result, "tustin", t_final=0.05)
+    for name in ("t", "y_continuous", "y_digital", "t_samples", "y_samples", "u_samples"):
+        assert not getattr(s, name).flags.writeable, name
+
+
+def test_z_plane_zoom_rings_the_hidden_mode(result):
+    (ins,) = plot_z_plane(result, methods=("tustin",), delays=(0,)).axes[0].child_axes
+    rings = [ln for ln in ins.get_lines() if ln.get_marker() == "o" and ln.get_markeredgecolor() == "red"]
+    assert len(rings) == 1 and list(rings[0].get_xdata()) == pytest.approx([-1.0], abs=1e-12)
+    (ins,) = plot_z_plane(result.analysis("backward", 0)).axes[0].child_axes   # no hidden mode: no ring
+    assert not [ln for ln in ins.get_lines() if ln.get_markeredgecolor() == "red"]
+
+
+@pytest.mark.filterwarnings("error")
+def test_design_figures_are_built_without_warnings(result):
+    # a matplotlib warning (a grid switched off with line properties given, a bad style) fails the test
+    figs = [plot_closed_loop_bode(result), plot_z_plane(result, methods=("tustin",)),
+            plot_step_comparison(result, t_final=0.05)]
+    for fig in figs:
+        fig.canvas.draw()
+        for ax in fig.axes + [c for a in fig.axes for c in a.child_axes]:
+            lines = ax.xaxis.get_gridlines() + ax.yaxis.get_gridlines()
+            assert lines and all(gl.get_visible() for gl in lines), ax
