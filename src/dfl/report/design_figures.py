@@ -19,7 +19,7 @@ from dfl.design.frequency import HALF_POWER_DB, closed_loop_frequency_response, 
 from dfl.design.pipeline import DesignResult
 from dfl.design.stability import LoopAnalysis, _check_delay, zoh_double_integrator
 
-from .figures import _mark_coinciding, _solid_legend_handles, coinciding_joints, describe_coinciding
+from .figures import _grid, _mark_coinciding, _solid_legend_handles, coinciding_joints, describe_coinciding
 
 __all__ = ["plot_closed_loop_bode", "plot_z_plane", "StepComparison", "step_comparison_data",
            "plot_step_comparison"]
@@ -73,7 +73,7 @@ def plot_closed_loop_bode(result: DesignResult, omega=None) -> Figure:
     ax_p.set_xlabel("frequency w (rad/s)")
     ax_m.set_title("Closed-loop frequency response T(s) = (Kd s + Kp)/(s^2 + Kd s + Kp)")
     for ax in (ax_m, ax_p):
-        ax.grid(True, which="both", alpha=0.3)
+        _grid(ax, which="both")
     text = describe_coinciding(groups, res.gains.n_joints)
     leg = ax_m.legend(fontsize="small", ncol=2, title=text or None, title_fontsize="small")
     _solid_legend_handles(leg, lines_m)
@@ -167,7 +167,7 @@ def plot_z_plane(source, methods=None, delays=None, drive=(), zoom_center: compl
     ax.set_xlabel("Re z (-)")
     ax.set_ylabel("Im z (-)")
     ax.set_title("Closed-loop poles (x) and zeros (o) in the z-plane")
-    ax.grid(True, alpha=0.3)
+    _grid(ax)
     ax.legend(fontsize="x-small", loc="upper left")
     if hidden:
         marks.append((np.array(hidden), dict(marker="o", mfc="none", mec="red", ms=20, mew=2, ls="none")))
@@ -207,7 +207,7 @@ def _z_zoom_inset(ax, analysis: LoopAnalysis, marks, center: complex, drive_pole
                          arrowprops=dict(arrowstyle="->", color="C3", lw=0.8))
     ins.set_title(f"zoom around z = {center.real:g}", fontsize="x-small")
     ins.tick_params(labelsize="xx-small")
-    ins.grid(True, alpha=0.3)
+    _grid(ins)
     ins.xaxis.set_major_locator(MaxNLocator(5))
     ins.yaxis.set_major_locator(MaxNLocator(5))
     ins.legend(fontsize="xx-small", loc="upper left", bbox_to_anchor=(1.02, 1.0), markerscale=0.6,
@@ -345,5 +345,5 @@ def plot_step_comparison(result: DesignResult, method: str = "tustin", joint: in
     ax_u.set_xlabel("time t (s)")
     ax_u.legend(fontsize="small")
     for ax in (ax_y, ax_u):
-        ax.grid(True, alpha=0.3)
+        _grid(ax)
     return fig

@@ -126,9 +126,9 @@ def _voltage_limits(ax, V_max) -> None:
         ax.axhline(-level, **_LIMIT_STYLE)
 
 
-def _grid(ax) -> None:
-    """The faint grid of every axes."""
-    ax.grid(True, alpha=0.3)
+def _grid(ax, which: str = "major") -> None:
+    """The faint grid of every axes (of the run figures and the design figures); ``which`` ticks."""
+    ax.grid(True, which=which, alpha=0.3)
 
 
 def _figure(rows=1, height=3.4):
