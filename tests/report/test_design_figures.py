@@ -249,3 +249,32 @@ def test_design_figures_are_built_without_warnings(result):
         for ax in fig.axes + [c for a in fig.axes for c in a.child_axes]:
             lines = ax.xaxis.get_gridlines() + ax.yaxis.get_gridlines()
             assert lines and all(gl.get_visible() for gl in lines), ax
+
+
+def test_zoom_widens_for_the_points_within_0_25_of_its_centre(result):
+    # backward, d = 0: poles 0.571 +- 0.238j and 0.584, zeros -1 and 0.817
+    a = result.analysis("backward", 0)
+
+    def limits(center):
+        (ins,) = plot_z_plane(a, zoom_center=center).axes[0].child_axes
+        return ins.get_xlim(), ins.get_ylim()
+
+    (lo, hi), (bottom, top) = limits(-0.7)          # the zero at -1 is 0.3 away: not near, the default 0.08
+    assert (lo, hi) == pytest.approx((-0.78, -0.62), abs=1e-12)
+    assert (bottom, top) == pytest.approx((-0.048, 0.048), abs=1e-12)   # 0.6 of the half width
+    (lo, hi), (bottom, top) = limits(-0.85)         # 0.15 away: 1.3 times that
+    assert (lo, hi) == pytest.approx((-0.85 - 0.195, -0.85 + 0.195), abs=1e-12)
+    assert (bottom, top) == pytest.approx((-0.117, 0.117), abs=1e-12)
+
+
+def test_step_comparison_is_compared_by_identity(result):
+    a = step_comparison_data(result, "tustin", t_final=0.05)
+    b = step_comparison_data(result, "tustin", t_final=0.05)
+    assert a == a and a != b and len({a, b}) == 2          # arrays have no single truth value: identity
+    with pytest.raises(AttributeError):
+        a.amplitude = 2.0                                   # frozen
+
+
+def test_step_figure_shares_its_time_axis(result):
+    ax_y, ax_u = plot_step_comparison(result, t_final=0.05).axes
+    assert ax_y.get_shared_x_axes().joined(ax_y, ax_u)
