@@ -278,3 +278,18 @@ def test_step_comparison_is_compared_by_identity(result):
 def test_step_figure_shares_its_time_axis(result):
     ax_y, ax_u = plot_step_comparison(result, t_final=0.05).axes
     assert ax_y.get_shared_x_axes().joined(ax_y, ax_u)
+
+
+def test_step_data_defaults(result):
+    s = step_comparison_data(result, "tustin")
+    assert s.t[-1] == pytest.approx(0.5, abs=1e-12) and s.amplitude == 1.0           # 0.5 s of a 1 rad step
+    ref = step_comparison_data(result, "tustin", joint=0, delay_samples=0, t_final=0.5, amplitude=1.0)
+    other = step_comparison_data(result, "tustin", joint=0, delay_samples=1, t_final=0.5)
+    np.testing.assert_array_equal(s.y_digital, ref.y_digital)                          # joint 0, no delay
+    assert not np.array_equal(s.y_digital, other.y_digital)
+
+
+def test_design_figure_sizes(result):
+    assert tuple(plot_closed_loop_bode(result).get_size_inches()) == (7.5, 6.0)
+    assert tuple(plot_z_plane(result.analysis("tustin", 0)).get_size_inches()) == (6.5, 6.5)
+    assert tuple(plot_step_comparison(result, t_final=0.05).get_size_inches()) == (7.5, 6.0)
