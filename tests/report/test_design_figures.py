@@ -283,10 +283,17 @@ def test_step_figure_shares_its_time_axis(result):
 def test_step_data_defaults(result):
     s = step_comparison_data(result, "tustin")
     assert s.t[-1] == pytest.approx(0.5, abs=1e-12) and s.amplitude == 1.0           # 0.5 s of a 1 rad step
-    ref = step_comparison_data(result, "tustin", joint=0, delay_samples=0, t_final=0.5, amplitude=1.0)
-    other = step_comparison_data(result, "tustin", joint=0, delay_samples=1, t_final=0.5)
+    two = _two_joints()                                    # joints with different gains: joint 0 tells
+    s = step_comparison_data(two, "tustin")
+    ref = step_comparison_data(two, "tustin", joint=0, delay_samples=0, t_final=0.5, amplitude=1.0)
     np.testing.assert_array_equal(s.y_digital, ref.y_digital)                          # joint 0, no delay
-    assert not np.array_equal(s.y_digital, other.y_digital)
+    for other in (step_comparison_data(two, "tustin", joint=1), step_comparison_data(two, "tustin", delay_samples=1)):
+        assert not np.array_equal(s.y_digital, other.y_digital)
+
+
+def _two_joints():
+    return run_design(DesignSpec(Kp=[1000.0, 400.0], Kd=[44.72, 28.28], n_joints=2, methods=("tustin",),
+                                 delays=(0,), compare_Ts=()))
 
 
 def test_design_figure_sizes(result):
