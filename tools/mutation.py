@@ -122,6 +122,10 @@ TESTS = {
     "src/dfl/report/reproduce.py": ["tests/report/test_reproduce_built.py"],
     # a hand-written page, not a reproduce run (needs Chromium: without one the check is skipped)
     "src/dfl/report/browser.py": ["tests/report/test_browser.py"],
+    # the sweep's table cells and sentences on hand-built summaries (tests/sweep runs a sweep)
+    "src/dfl/report/sweep_text.py": ["tests/report/test_sweep_text.py"],
+    # hold_pose on the paper's study (the figure list has no mutant)
+    "src/dfl/report/scenario.py": ["tests/report/test_reproduce_built.py"],
     # the study validation: its mirrored tests (tests/study, the fastest to fail), the value checks, the whole
     # files, the command line's bad inputs and the [sweep] validation
     **{f"src/dfl/study/{m}.py": ["tests/study", "tests/test_study_validation.py", "tests/test_bad_inputs.py",
@@ -159,6 +163,8 @@ TARGETS = [
      r"|SensitivityTable\.(cell|to_list))$"),
     ("report/inductance text", "src/dfl/report/inductance.py", r"^(inductance_section|insert_section)$"),
     ("report/browser", "src/dfl/report/browser.py", None),
+    ("report/sweep_text", "src/dfl/report/sweep_text.py", None),
+    ("report/scenario", "src/dfl/report/scenario.py", None),
     ("report/html", "src/dfl/report/html.py", r"^(?!sweep_context|render_sweep_html)"),
     ("report/html_format", "src/dfl/report/html_format.py", None),
     ("report/html_metadata", "src/dfl/report/html_metadata.py", None),
@@ -422,6 +428,17 @@ def _pytest_args(tests: list[str]) -> list[str]:
     return ["-q", "-x", "-p", "no:cacheprovider", "--no-header", "-o", "addopts=", "--hypothesis-seed=0", *tests]
 
 
+def _concurrency() -> list[str]:
+    """Coverage's ``concurrency``: threads, and greenlets where the library is installed -- playwright's
+    sync API runs the code inside ``with sync_playwright()`` in a greenlet, whose lines a plain trace
+    misses (they would count as executed by no test and survive without a run)."""
+    try:
+        import greenlet  # noqa: F401
+    except ImportError:
+        return ["thread"]
+    return ["thread", "greenlet"]
+
+
 def _child(tmp: Path, tests: list[str], coverage_of: Path | None, data_file: Path | None) -> int:
     """In the forked child: run pytest on the scratch copy ``tmp`` (its ``src`` first on the path)."""
     os.setpgid(0, 0)
@@ -438,7 +455,8 @@ def _child(tmp: Path, tests: list[str], coverage_of: Path | None, data_file: Pat
     if coverage_of is None:
         return int(pytest.main(_pytest_args(tests)))
     import coverage
-    cov = coverage.Coverage(data_file=str(data_file), include=[str(coverage_of)], branch=False)
+    cov = coverage.Coverage(data_file=str(data_file), include=[str(coverage_of)], branch=False,
+                            concurrency=_concurrency())
     cov.start()
     try:
         rc = int(pytest.main(_pytest_args(tests), plugins=[_TestContexts(cov)]))

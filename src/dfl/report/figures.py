@@ -115,11 +115,27 @@ def _solid_legend_handles(leg, lines) -> None:
             handle.set_linestyle("-")
 
 
+#: The voltage limits +-V_max: thin dotted black lines, and their legend entry.
+_LIMIT_STYLE = {"color": "k", "lw": 0.8, "ls": ":"}
+
+
+def _voltage_limits(ax, V_max) -> None:
+    """Lines at ``+-V_max`` (V), one pair per distinct limit."""
+    for level in np.unique(np.asarray(V_max, dtype=float)):
+        ax.axhline(level, **_LIMIT_STYLE)
+        ax.axhline(-level, **_LIMIT_STYLE)
+
+
+def _grid(ax, which: str = "major") -> None:
+    """The faint grid of every axes (of the run figures and the design figures); ``which`` ticks."""
+    ax.grid(True, which=which, alpha=0.3)
+
+
 def _figure(rows=1, height=3.4):
     fig = Figure(figsize=(7.5, height * rows), layout="constrained")
     axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
     for ax in axes:
-        ax.grid(True, alpha=0.3)
+        _grid(ax)
     return fig, axes
 
 
@@ -136,13 +152,14 @@ def plot_desired_trajectory(trajectory, t) -> Figure:
     q_d, qd_d, qdd_d = trajectory.evaluate(t)
     fig, axes = _figure(3, 2.4)
     groups = coinciding_joints(q_d, qd_d, qdd_d)
+    panels = []
     for ax, Y, label in zip(axes, (q_d, qd_d, qdd_d), ("q_d (rad)", "qd_d (rad/s)", "qdd_d (rad/s^2)")):
-        lines = _joint_lines(ax, t, Y)
-        if groups:
-            _mark_coinciding(lines, groups)
+        panels.append(_joint_lines(ax, t, Y))
         ax.set_ylabel(label)
+    for lines in panels[1:]:   # the first panel's lines are marked with its legend
+        _mark_coinciding(lines, groups)
     axes[0].set_title("Desired trajectory")
-    _legend(axes[0], axes[0].get_lines(), groups, q_d.shape[1], ncol=3, fontsize="small")
+    _legend(axes[0], panels[0], groups, q_d.shape[1], ncol=3, fontsize="small")
     axes[-1].set_xlabel("time (s)")
     return fig
 
@@ -165,7 +182,7 @@ def plot_tracking_error(result, title: str = "Tracking error") -> Figure:
     """
     fig = _per_joint_figure(result, result.error, "error q_d - q (rad)", title)
     err = np.asarray(result.error, dtype=float)
-    peak = float(np.max(np.abs(err))) if err.size else 0.0
+    peak = float(np.max(np.abs(err), initial=0.0))
     if peak < ROUND_OFF_RAD:
         fig.axes[0].text(0.5, 0.04, f"round-off only: max |e| = {peak:.1e} rad (below {ROUND_OFF_RAD:g} rad)",
                          transform=fig.axes[0].transAxes, ha="center", va="bottom", fontsize="small",
@@ -206,11 +223,8 @@ def plot_motor_voltages(result, V_max=None, title: str = "Motor voltages") -> Fi
     style = {"drawstyle": "steps-post"} if getattr(result, "kind", "") == "digital" else {}
     lines = _joint_lines(ax, result.t, result.V, **style)
     if V_max is not None:
-        V_max = np.asarray(V_max, dtype=float)
-        for level in np.unique(V_max):
-            ax.axhline(level, color="k", lw=0.8, ls=":")
-            ax.axhline(-level, color="k", lw=0.8, ls=":")
-        ax.plot([], [], "k:", lw=0.8, label="+-V_max")
+        _voltage_limits(ax, V_max)
+        ax.plot([], [], label="+-V_max", **_LIMIT_STYLE)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("motor voltage V (V)")
     ax.set_title(title)
@@ -250,11 +264,9 @@ def plot_long_horizon(runs: dict, V_max=None, paper_horizon_s: float | None = No
         if c == 0:
             first_lines, first_V = lines, np.asarray(r.V)
         if V_max is not None:
-            for level in np.unique(np.asarray(V_max, dtype=float)):
-                top.axhline(level, color="k", lw=0.8, ls=":")
-                top.axhline(-level, color="k", lw=0.8, ls=":")
+            _voltage_limits(top, V_max)
         for ax in (top, bottom):
-            ax.grid(True, alpha=0.3)
+            _grid(ax)
             if paper_horizon_s is not None:
                 ax.axvline(paper_horizon_s, color="0.4", lw=1.0, ls="--")
         top.set_title(f"{title}, {float(r.t[-1]):g} s" + (f" (dashed: the paper's {paper_horizon_s:g} s)"
