@@ -17,17 +17,20 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "dfl"
 #: The floors, read from the code (a package imports only from its own floor or below). The
 #: model layer and the design layer do not import each other; the control laws use both
 #: (the discretized PD, the gains); the simulation uses the control laws; the study builds
-#: models, designs and trajectories and runs simulations; reproduce/report takes a study;
-#: the sweep and the comparison run studies and write reports; the command line sits on top.
+#: models, designs and trajectories and runs simulations; the sweep's engine (its key paths,
+#: plan and grid points run as study runs: no dask, no pandas) runs studies; reproduce/report
+#: takes a study and runs its perturbation table on the engine; the sweep's runner and report
+#: and the comparison run studies and write reports; the command line sits on top.
 FLOORS = {
     "dfl": 0, "dfl._lazy": 0, "dfl._validation": 0, "dfl._numba_cache": 0, "dfl._io": 0,
     "dfl.models": 1, "dfl.design": 1,
     "dfl.control": 2,
     "dfl.simulate": 3,
     "dfl.study": 4, "dfl.urdf_study": 4,
-    "dfl.report": 5,
-    "dfl.sweep": 6, "dfl.compare": 6,
-    "dfl.cli": 7, "dfl.__main__": 7,
+    "dfl.sweep.spec": 5, "dfl.sweep.plan": 5, "dfl.sweep.points": 5,
+    "dfl.report": 6,
+    "dfl.sweep": 7, "dfl.compare": 7,
+    "dfl.cli": 8, "dfl.__main__": 8,
 }
 
 

@@ -65,7 +65,11 @@ class ReproduceResult:
     files : tuple of str
         Files written, relative to ``out_dir``.
     timings_s : dict
-        Wall-clock seconds per stage.
+        Wall-clock seconds per stage: the design, each run, ``figures_and_report`` (the CSV
+        files and figures), ``inductance``, ``sensitivity`` (from the start of the
+        perturbation table's runs to their collection: they run in worker processes while
+        this one does the stages after the paper's runs) and ``sensitivity_wait`` (how long
+        this process waited for them at the end).
     drive : tuple of DriveLoopAnalysis
         The loop on the electrically driven arm at the hold pose, per method and delay.
     sensitivity : SensitivityTable or None
@@ -413,21 +417,35 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
     check_run_length(T, study.sampling_period(), opts.delay_samples,
                      duration_name="--duration" if duration is not None else "simulation.duration_s",
                      Ts_name="design.Ts_s", delay_name="simulation.delay_samples")
-    from ..design import analyze_drive_loops
-
     design, runs, timings = run_paper_scenario(study, duration=duration, backend=backend, progress=progress,
                                                precompile=precompile, long_duration=long_duration,
                                                check_joint_limits=check_joint_limits)
-    t0 = time.perf_counter()
-    sensitivity = None
+    t_table = time.perf_counter()
+    table_runs = None
     if backend == "compiled":
-        from .sensitivity import sensitivity_table
+        from .sensitivity import start_sensitivity_table
 
-        sensitivity = sensitivity_table(study, duration=float(runs["continuous"].t[-1]),
-                                        long_duration=LONG_DURATION_S if long_duration is None else long_duration,
-                                        progress=lambda f: _stage(progress, "delay, quantization, model error",
-                                                                  0.8 + 0.1 * f))
-    timings["sensitivity"] = time.perf_counter() - t0
+        # the table's 60 runs go on in worker processes (grid points of the sweep engine) while this
+        # process analyses, draws the figures and runs the inductance section; collected at the end
+        table_runs = start_sensitivity_table(study, duration=float(runs["continuous"].t[-1]),
+                                             long_duration=LONG_DURATION_S if long_duration is None
+                                             else long_duration)
+    try:
+        result = _analyse_and_write(study, out_dir, design, runs, timings, table_runs, t_table, duration=duration,
+                                    progress=progress, force=force, command=command)
+    finally:
+        if table_runs is not None:
+            table_runs.cancel()      # only does something when the table was not collected (an error)
+    _stage(progress, "done", 1.0)
+    return result
+
+
+def _analyse_and_write(study, out_dir, design, runs, timings, table_runs, t_table, *, duration, progress, force,
+                       command) -> ReproduceResult:
+    """Everything of :func:`reproduce` after the paper's runs: verdicts, claims, figures, the inductance
+    section, the perturbation table (``table_runs`` under way since ``t_table``), the files."""
+    from ..design import analyze_drive_loops
+
     drive = analyze_drive_loops(design, study.plant(), hold_pose(study, float(runs["continuous"].t[-1])),
                                 velocity=study.simulation_options().velocity)
     plant_true = study.simulation_plants()[0]
@@ -439,7 +457,7 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
                                      trajectory=study.trajectory(), velocity=velocity,
                                      failure=r.metadata.get("failure"))
     claims = tuple(evaluate_claims(study, design, runs, drive, verdicts=verdicts))
-    _stage(progress, "figures and report", 0.9)
+    _stage(progress, "figures and report", 0.8)
     t0 = time.perf_counter()
     with atomic_directory(out_dir, force=force, command=command) as tmp:
         files = []
@@ -448,11 +466,22 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
             files.append(f"timeseries_{name}.csv")
         files += _write_figures(tmp, study, design, runs, drive)
         timings["figures_and_report"] = time.perf_counter() - t0
+        from .inductance import FIGURE_FILE, add_to_report, inductance_section, insert_section
+        t0 = time.perf_counter()
+        section: dict = {}
+        _, new_files = add_to_report(study, tmp, section, "", duration=duration)  # the inductance the paper neglects
+        timings["inductance"] = time.perf_counter() - t0
+        t_wait = time.perf_counter()
+        sensitivity = None
+        if table_runs is not None:
+            sensitivity = table_runs.result(lambda f: _stage(progress, "delay, quantization, model error",
+                                                             0.85 + 0.1 * f))
+        timings["sensitivity"] = time.perf_counter() - t_table
+        timings["sensitivity_wait"] = time.perf_counter() - t_wait
         summary = _summary_dict(design, runs, claims, timings, drive, sensitivity, verdicts)
         summary.update(report_metadata(study, design, runs, drive, figure_files=FIGURE_FILES,  # captions, params
                                        sensitivity=sensitivity, command=command))
-        from .inductance import FIGURE_FILE, add_to_report, inductance_section, insert_section
-        _, new_files = add_to_report(study, tmp, summary, "", duration=duration)  # the inductance the paper neglects
+        summary["inductance"] = section["inductance"]
         summary["figures"][FIGURE_FILE] = inductance_caption(summary["inductance"])
         report_text = insert_section(format_report(study, design, runs, claims, summary["figures"], drive, sensitivity,
                                                    verdicts), inductance_section(summary["inductance"]))
@@ -461,7 +490,6 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
         write_text_atomic(tmp / "report.md", report_text)
         write_report_html(tmp, json.loads((tmp / "summary.json").read_text()))  # report.html from summary.json
         files += ["summary.json", "report.md", REPORT_HTML]
-    _stage(progress, "done", 1.0)
     return ReproduceResult(out_dir=Path(out_dir), design=design, runs=runs, claims=claims,
                            files=tuple(sorted(files)), timings_s=timings, drive=drive, sensitivity=sensitivity,
                            verdicts=verdicts)

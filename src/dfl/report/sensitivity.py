@@ -35,10 +35,8 @@ model error or friction are judged on their time series alone.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
-import multiprocessing
-import os
-import signal
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -49,9 +47,11 @@ from .scenario import hold_pose
 
 if TYPE_CHECKING:
     from ..simulate.verdict import RunVerdict
+    from ..sweep.points import Pending
 
 __all__ = ["SensitivityCase", "SensitivityRow", "Perturbation", "SensitivityCell", "SensitivityTable",
            "default_cases", "default_perturbations", "sensitivity_runs", "sensitivity_table",
+           "start_sensitivity_runs", "start_sensitivity_table",
            "sensitivity_findings", "format_sensitivity_table", "DEFAULT_LONG_DURATION_S",
            "DEFAULT_ENCODER_COUNTS"]
 
@@ -142,29 +142,51 @@ def _options(study, base, changes: dict):
     return dataclasses.replace(base, **changes)
 
 
-def _run_group(study, group, gains) -> list:
-    """The cases of ``group`` ((index, label, options, rho), options equal but for the duration)
-    from one run to the longest duration: ``(index, row)`` each, a diverging run a row, never an
-    exception. Each run is the one ``study.simulate_digital`` makes with its options
-    (:meth:`dfl.study.Study.simulate_digital_horizons`)."""
+def _row(label, opts, outcome, rho) -> SensitivityRow:
+    """The :class:`SensitivityRow` of one run's outcome (a result, or the exception it raised)."""
     from ..simulate import SimulationDiverged
     from ..simulate.verdict import classify_failure, classify_run
 
-    # dense output, as `dfl simulate`: the extremes between samples count too
-    outcomes = study.simulate_digital_horizons([t[2].duration_s for t in group], options=group[0][2], gains=gains,
-                                               output="dense")
-    rows = []
-    for (i, label, opts, rho), r in zip(group, outcomes):
-        if isinstance(r, SimulationDiverged):
-            rows.append((i, SensitivityRow(label, opts.method, None, None, None, None, None, diverged=str(r),
-                                           verdict=classify_failure(r, spectral_radius=rho),
-                                           delay_samples=opts.delay_samples)))
-            continue
-        s = r.summary()
-        rows.append((i, SensitivityRow(label, opts.method, s.max_abs_error_rad, s.rms_error_rad, s.max_abs_voltage_V,
-                                       s.saturated_fraction, alternating_component(r.V_samples),
-                                       verdict=classify_run(r, spectral_radius=rho), delay_samples=opts.delay_samples)))
-    return rows
+    if isinstance(outcome, SimulationDiverged):
+        return SensitivityRow(label, opts.method, None, None, None, None, None, diverged=str(outcome),
+                              verdict=classify_failure(outcome, spectral_radius=rho), delay_samples=opts.delay_samples)
+    s = outcome.summary()
+    return SensitivityRow(label, opts.method, s.max_abs_error_rad, s.rms_error_rad, s.max_abs_voltage_V,
+                          s.saturated_fraction, alternating_component(outcome.V_samples),
+                          verdict=classify_run(outcome, spectral_radius=rho), delay_samples=opts.delay_samples)
+
+
+def _reduce_point(study, i, outcomes, *, expected, drive_loop) -> tuple:
+    """A point's rows, one per horizon (in the worker: a few numbers instead of the time series).
+
+    ``expected[i]``: the options of the point's cases, per horizon; the point's study must
+    give exactly those (the study keys of :func:`dfl.study.options.option_study_keys`), so
+    that a cell is the run ``dataclasses.replace(options, **changes)`` describes.
+    """
+    base = study.simulation_options()
+    rows, radii = [], {}
+    for opts, outcome in zip(expected[i], outcomes):
+        if dataclasses.replace(base, duration_s=opts.duration_s) != opts:
+            raise RuntimeError(f"the study of point {i} simulates {base}, not the case's {opts}")
+        rho = None
+        if drive_loop and not opts.has_mismatch:
+            pose = hold_pose(study, opts.duration_s)
+            key = pose.tobytes()
+            if key not in radii:
+                radii[key] = _drive_loop_radius(study, pose)
+            rho = radii[key]
+        rows.append(_row("", opts, outcome, rho))
+    return tuple(rows)
+
+
+def _drive_loop_radius(study, pose) -> float:
+    """Spectral radius of the study's nominal drive loop at ``pose`` for its design, delay and velocity source."""
+    from ..design.drive_loop import analyze_drive_loop
+
+    opts = study.simulation_options()
+    a = analyze_drive_loop(study.controller(), study.plant(), pose, delay_samples=opts.delay_samples,
+                           velocity=opts.velocity)
+    return float(a.max_pole_magnitude)
 
 
 def _same_run(a, b) -> bool:
@@ -172,27 +194,52 @@ def _same_run(a, b) -> bool:
     return dataclasses.replace(a, duration_s=b.duration_s) == b
 
 
-#: What a forked worker process of :func:`sensitivity_runs` runs with: (study, gains).
-_WORKER_STATE: tuple = ()
-
-
-def _worker_init(study, gains) -> None:
-    global _WORKER_STATE
-    # a forked worker inherits the parent's signal handlers; the pool stops its workers with
-    # SIGTERM, which must end them whatever the parent installed (dfl's CLI turns SIGTERM
-    # into SystemExit for its own clean-up)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    _WORKER_STATE = (study, gains)
-
-
-def _worker_run(group):
-    study, gains = _WORKER_STATE
-    return _run_group(study, group, gains)
-
-
 def _expected_cost(group) -> float:
     """Relative cost of a group's run, to start the slow ones first (friction makes the integrator stiff)."""
-    return max(t[2].duration_s for t in group) * (20.0 if group[0][2].coulomb else 1.0)
+    return max(o.duration_s for _, _, o in group) * (20.0 if group[0][2].coulomb else 1.0)
+
+
+def _case_rows(groups, n: int, point_rows) -> tuple:
+    rows: list = [None] * n
+    for group, prow in zip(groups, point_rows):
+        for (i, label, _), row in zip(group, prow):
+            rows[i] = dataclasses.replace(row, label=label)
+    return tuple(rows)
+
+
+def start_sensitivity_runs(study, cases=None, *, duration: float | None = None, drive_loop: bool = True,
+                           processes: int | None = 1) -> Pending:
+    """Start :func:`sensitivity_runs` (same arguments) and return at once; ``.result(progress)`` gives its rows.
+
+    Each group of cases that differ in the duration only is one grid point of the sweep
+    engine (:mod:`dfl.sweep.points`): the study's keys of the cases' options
+    (:func:`dfl.study.options.option_study_keys`), one run to the longest duration.
+    """
+    # what the workers run, imported before they are forked (each would import scipy.signal again)
+    from ..design.drive_loop import analyze_drive_loop  # noqa: F401
+    from ..simulate.verdict import classify_run  # noqa: F401
+    from ..study.options import option_study_keys
+    from ..sweep.points import Pending, points_context, start_points
+
+    nominal = study.simulation_options()
+    base = nominal if duration is None else dataclasses.replace(nominal, duration_s=float(duration))
+    cases = default_cases(study.n) if cases is None else tuple(cases)
+    groups: list = []
+    for i, case in enumerate(cases):
+        task = (i, case.label, _options(study, base, case.changes))
+        group = next((g for g in groups if _same_run(g[0][2], task[2])), None)
+        if group is None:
+            groups.append([task])
+        else:
+            group.append(task)
+    fields = [f.name for f in dataclasses.fields(nominal) if f.name != "duration_s"]
+    points = [option_study_keys({f: getattr(g[0][2], f) for f in fields
+                                 if getattr(g[0][2], f) != getattr(nominal, f)}) for g in groups]
+    expected = tuple(tuple(o for _, _, o in g) for g in groups)
+    ctx = points_context(study, points, [[o.duration_s for o in e] for e in expected])
+    reduce = functools.partial(_reduce_point, expected=expected, drive_loop=drive_loop)
+    job = start_points(ctx, reduce, processes=processes, cost=lambda k: _expected_cost(groups[k]))
+    return Pending(job, functools.partial(_case_rows, groups, len(cases)))
 
 
 def sensitivity_runs(study, cases=None, *, duration: float | None = None, progress=None, gains=None,
@@ -208,7 +255,8 @@ def sensitivity_runs(study, cases=None, *, duration: float | None = None, progre
         Simulated time, s (default the study's).
     progress : callable(fraction), optional
     gains : OuterLoopGains, optional
-        The study's gains (computed once when omitted).
+        Not used (each case's study computes the study's gains); kept so that calls that
+        passed the study's gains keep working.
     drive_loop : bool
         Give the verdict the drive-loop spectral radius of cases without model error
         (default True; see the module docstring).
@@ -216,72 +264,17 @@ def sensitivity_runs(study, cases=None, *, duration: float | None = None, progre
         Worker processes (forked, so the compiled kernels are not compiled again); 1
         (default) runs in this process, None uses every core. The rows are the same
         either way, in the order of ``cases``. Cases that differ in the duration only
-        share one run (:meth:`dfl.study.Study.simulate_digital_horizons`).
+        share one run (:meth:`dfl.study.Study.simulate_digital_horizons`). Each run is a
+        grid point of the sweep engine (:func:`start_sensitivity_runs`): the run ``dfl
+        simulate`` makes with the case's options.
 
     Returns
     -------
     tuple of SensitivityRow
     """
-    base = study.simulation_options()
-    if duration is not None:
-        base = dataclasses.replace(base, duration_s=float(duration))
-    cases = default_cases(study.n) if cases is None else tuple(cases)
-    gains = study.gains() if gains is None else gains
-    if processes is None:
-        processes = os.cpu_count() or 1
-    if not (isinstance(processes, int) and processes >= 1):
-        raise ValueError(f"processes must be an integer >= 1 (or None for every core), got {processes!r}")
-    tasks = []
-    radii: dict = {}
-    for i, case in enumerate(cases):
-        opts = _options(study, base, case.changes)
-        rho = None
-        if drive_loop and not opts.has_mismatch:
-            rho = _drive_loop_radius(study, opts, gains, radii)
-        tasks.append((i, case.label, opts, rho))
-    groups: list = []
-    for task in tasks:
-        group = next((g for g in groups if _same_run(g[0][2], task[2])), None)
-        if group is None:
-            groups.append([task])
-        else:
-            group.append(task)
-    rows: list = [None] * len(tasks)
-    done = 0
-    if processes == 1 or len(groups) < 2 or "fork" not in multiprocessing.get_all_start_methods():
-        for group in groups:
-            for i, row in _run_group(study, group, gains):
-                rows[i] = row
-            done += len(group)
-            if progress is not None:
-                progress(done / len(tasks))
-        return tuple(rows)
-    order = sorted(groups, key=lambda g: -_expected_cost(g))
-    ctx = multiprocessing.get_context("fork")
-    with ctx.Pool(min(processes, len(groups)), initializer=_worker_init, initargs=(study, gains)) as pool:
-        for group_rows in pool.imap_unordered(_worker_run, order):
-            for i, row in group_rows:
-                rows[i] = row
-            done += len(group_rows)
-            if progress is not None:
-                progress(done / len(tasks))
-        # let the workers finish on their own (the with block's exit would terminate them)
-        pool.close()
-        pool.join()
-    return tuple(rows)
-
-
-def _drive_loop_radius(study, opts, gains, cache: dict) -> float:
-    """Spectral radius of the nominal drive loop at the hold pose (the end of ``opts``' run) for its
-    design, delay and velocity source."""
-    key = (opts.method, opts.Ts_s, opts.prewarp_rad_s, opts.derivative_filter_tau_s, opts.delay_samples,
-           opts.velocity, opts.duration_s)
-    if key not in cache:
-        from ..design.drive_loop import analyze_drive_loop
-        a = analyze_drive_loop(opts.controller(gains), study.plant(), hold_pose(study, opts.duration_s),
-                               delay_samples=opts.delay_samples, velocity=opts.velocity)
-        cache[key] = float(a.max_pole_magnitude)
-    return cache[key]
+    del gains
+    return start_sensitivity_runs(study, cases, duration=duration, drive_loop=drive_loop,
+                                  processes=processes).result(progress)
 
 
 # ----------------------------------------------------------------------------- the full table
@@ -443,18 +436,12 @@ def sensitivity_table(study, *, duration: float | None = None, long_duration: fl
     -------
     SensitivityTable
     """
-    base = study.simulation_options()
-    duration = base.duration_s if duration is None else float(duration)
-    long_duration = float(long_duration)
-    if not long_duration > duration:
-        raise ValueError(f"long_duration must be > the paper's horizon {duration:g} s, got {long_duration:g} s")
-    perturbations = default_perturbations(study.n) if perturbations is None else tuple(perturbations)
-    designs = tuple(study.design_spec().methods) if designs is None else tuple(designs)
-    keys = [(p, m, d) for p in perturbations for m in designs for d in p.delays]
-    cases = [SensitivityCase(f"{p.label}; {m}; delay {d}; {T:g} s",
-                             {**p.changes, "method": m, "delay_samples": d, "duration_s": T})
-             for T in (duration, long_duration) for p, m, d in keys]
-    rows = sensitivity_runs(study, cases, gains=study.gains(), progress=progress, processes=processes)
+    return start_sensitivity_table(study, duration=duration, long_duration=long_duration,
+                                   perturbations=perturbations, designs=designs,
+                                   processes=processes).result(progress)
+
+
+def _table(keys, perturbations, designs, duration, long_duration, rows) -> SensitivityTable:
     short, long = rows[:len(keys)], rows[len(keys):]
     cells = []
     for (p, m, d), s, lg in zip(keys, short, long):
@@ -469,6 +456,33 @@ def sensitivity_table(study, *, duration: float | None = None, long_duration: fl
             spectral_radius=lg.verdict.spectral_radius))
     table = SensitivityTable(tuple(cells), perturbations, designs, duration, long_duration)
     return dataclasses.replace(table, findings=tuple(sensitivity_findings(table)))
+
+
+def start_sensitivity_table(study, *, duration: float | None = None,
+                            long_duration: float = DEFAULT_LONG_DURATION_S, perturbations=None, designs=None,
+                            processes: int | None = None) -> Pending:
+    """Start :func:`sensitivity_table` (same arguments but ``progress``) and return at once.
+
+    The table's runs go on in the worker processes while the caller does other work
+    (``dfl reproduce`` draws its figures); ``.result(progress)`` waits for them and gives
+    the :class:`SensitivityTable`. Every cell is a grid point of the sweep engine
+    (:func:`start_sensitivity_runs`).
+    """
+    from ..sweep.points import Pending
+
+    base = study.simulation_options()
+    duration = base.duration_s if duration is None else float(duration)
+    long_duration = float(long_duration)
+    if not long_duration > duration:
+        raise ValueError(f"long_duration must be > the paper's horizon {duration:g} s, got {long_duration:g} s")
+    perturbations = default_perturbations(study.n) if perturbations is None else tuple(perturbations)
+    designs = tuple(study.design_spec().methods) if designs is None else tuple(designs)
+    keys = [(p, m, d) for p in perturbations for m in designs for d in p.delays]
+    cases = [SensitivityCase(f"{p.label}; {m}; delay {d}; {T:g} s",
+                             {**p.changes, "method": m, "delay_samples": d, "duration_s": T})
+             for T in (duration, long_duration) for p, m, d in keys]
+    return Pending(start_sensitivity_runs(study, cases, processes=processes),
+                   functools.partial(_table, keys, perturbations, designs, duration, long_duration))
 
 
 def _mrad(x) -> str:

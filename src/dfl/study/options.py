@@ -13,9 +13,18 @@ import numpy as np
 
 from ..design.discretize import discretize_pd
 
-__all__ = ["SimulationOptions"]
+__all__ = ["SimulationOptions", "OPTION_KEYS", "option_study_keys"]
 
 _MOTOR_SCALES = (("Jm_scale", "Jm"), ("bm_scale", "bm"), ("km_scale", "km"), ("kb_scale", "kb"), ("R_scale", "R"))
+
+#: The study file's key path of each :class:`SimulationOptions` field that is one key of the file
+#: (``encoder_counts`` and ``motor_scale`` are several: see :func:`option_study_keys`).
+OPTION_KEYS = {"duration_s": "simulation.duration_s", "Ts_s": "design.Ts_s", "method": "simulation.method",
+               "prewarp_rad_s": "design.prewarp_rad_s", "derivative_filter_tau_s": "design.derivative_filter_tau_s",
+               "delay_samples": "simulation.delay_samples", "velocity": "simulation.velocity_source",
+               "saturate": "simulation.saturate", "mass_scale": "simulation.mismatch.mass_scale",
+               "payload_kg": "simulation.mismatch.payload_kg", "payload_com_m": "simulation.mismatch.payload_com_m",
+               "coulomb": "simulation.mismatch.coulomb"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,3 +124,45 @@ class SimulationOptions:
         return {"mass_scale": np.array(self.mass_scale) if self.mass_scale else 1.0,
                 "payload_kg": self.payload_kg, "payload_com": np.array(self.payload_com_m),
                 "motor_scale": {k: np.array(v) for k, v in self.motor_scale} or None}
+
+
+def _plain(value):
+    return [_plain(v) for v in value] if isinstance(value, (tuple, list)) else value
+
+
+def option_study_keys(changes: dict) -> dict:
+    """The study file's ``{"dotted.key": value}`` that change :class:`SimulationOptions` fields as ``changes`` does.
+
+    The inverse of :meth:`dfl.study.Study.simulation_options` for the fields given: a study
+    rebuilt with these keys has the options ``dataclasses.replace(options, **changes)``
+    (``encoder_counts`` sets ``simulation.quantize`` and ``simulation.encoder_counts``, None
+    turns quantization off; ``motor_scale`` sets every ``simulation.mismatch.<name>_scale``,
+    1 where it names none; ``prewarp_rad_s`` None and ``derivative_filter_tau_s`` None leave
+    the design's). Values become plain lists and numbers, as a study file holds them.
+
+    Raises
+    ------
+    ValueError
+        A key that is no field of :class:`SimulationOptions`.
+    """
+    fields = {f.name for f in dataclasses.fields(SimulationOptions)}
+    unknown = sorted(set(changes) - fields)
+    if unknown:
+        raise ValueError(f"not fields of SimulationOptions: {', '.join(unknown)}")
+    out: dict[str, Any] = {}
+    for name, value in changes.items():
+        if name == "encoder_counts":
+            out["simulation.quantize"] = value is not None
+            if value is not None:
+                out["simulation.encoder_counts"] = [float(c) for c in value]
+        elif name == "motor_scale":
+            given = dict(value)
+            for key, motor in _MOTOR_SCALES:
+                out[f"simulation.mismatch.{key}"] = _plain(given.pop(motor, 1.0))
+            if given:
+                raise ValueError(f"motor_scale: no motor constant {', '.join(sorted(given))}")
+        elif name in ("prewarp_rad_s", "derivative_filter_tau_s") and value is None:
+            continue
+        else:
+            out[OPTION_KEYS[name]] = _plain(value)
+    return out

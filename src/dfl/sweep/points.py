@@ -1,0 +1,226 @@
+"""Grid points of a sweep run as whole study runs: each point's run exactly as ``dfl simulate`` makes it.
+
+The sweep's compiled batch (:mod:`dfl.sweep.batch`) runs many plants in one numba call,
+at the sample instants and with the sweep's integrator tolerances. Some callers need
+each point's run *as a single run*: ``dfl reproduce``'s perturbations x designs table
+(:mod:`dfl.report.sensitivity`), whose cells must equal ``dfl simulate`` with the same
+options to the last digit (dense output, the study's tolerances). Here:
+
+* a point is ``{"dotted.key": value}`` of the study file (:mod:`dfl.sweep.spec`: the
+  keys ``[sweep.grid]`` takes, ``"simulation.method"``, ``"simulation.mismatch.coulomb"``
+  ...); its study is the study's data with those values, built as a study file is;
+* :func:`run_points` is the batch function: points ``start <= i < stop``, each one digital
+  run to the longest of the horizons (:meth:`dfl.study.Study.simulate_digital_horizons`:
+  every horizon equals its own run), reduced in the worker by the caller's ``reduce``
+  (a small row instead of megabytes of time series);
+* :func:`start_points` runs every point in this process or on forked worker processes
+  (the compiled kernels are inherited, not loaded again), the costliest first, and
+  returns at once: :meth:`PointsJob.result` waits. So the caller can do other work
+  (``dfl reproduce``: its figures) while the points run.
+
+Everything a worker receives is plain picklable data and module-level functions, and a
+point's result depends on its index alone, so :func:`run_points` is also a valid task for
+a ``dask.distributed`` client (as :func:`dfl.sweep.batch.run_batch` is for ``dfl sweep``).
+
+This module, :mod:`dfl.sweep.spec` and :mod:`dfl.sweep.plan` are the sweep's engine: they
+import neither dask nor pandas nor the report, and sit a floor below :mod:`dfl.report`
+(``docs/architecture.md``).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from .spec import apply_overrides, build_study, study_data
+
+__all__ = ["PointsContext", "points_context", "point_study", "run_points", "start_points", "PointsJob",
+           "Pending"]
+
+
+@dataclass(frozen=True)
+class PointsContext:
+    """What a worker needs to run any point (plain picklable data).
+
+    Attributes
+    ----------
+    data : dict
+        The study file's content without ``[sweep]``.
+    base_dir : str
+        Folder that the study's relative paths resolve against.
+    source : str
+        Where the study came from (for messages).
+    points : tuple of dict
+        ``{"dotted.key": value}`` per point.
+    durations : tuple of tuple of float
+        Per point, the horizons of its run, s.
+    output : str
+        ``"samples"`` or ``"dense"`` (:func:`dfl.simulate.simulate_digital`).
+    """
+
+    data: dict
+    base_dir: str
+    source: str
+    points: tuple
+    durations: tuple
+    output: str = "dense"
+
+
+def points_context(study, points, durations, *, output: str = "dense") -> PointsContext:
+    """The :class:`PointsContext` of ``points`` (sequence of ``{"dotted.key": value}``) of ``study``.
+
+    ``durations``: per point, a sequence of horizons (s) of its one run.
+    """
+    points = tuple(dict(p) for p in points)
+    durations = tuple(tuple(float(T) for T in Ts) for Ts in durations)
+    if len(durations) != len(points) or not all(durations):
+        raise ValueError("durations must give every point at least one horizon")
+    return PointsContext(study_data(study), str(study.base_dir), str(study.source), points, durations, output)
+
+
+def point_study(ctx: PointsContext, i: int):
+    """The study of point ``i``: the study's data with the point's values, validated as a study file is.
+
+    Raises
+    ------
+    StudyError
+        A value the study file would refuse (naming its key path).
+    """
+    return build_study(apply_overrides(ctx.data, ctx.points[i]), ctx.base_dir, ctx.source, check=True)
+
+
+def run_points(ctx: PointsContext, start: int, stop: int, reduce: Callable) -> list:
+    """Points ``start <= i < stop``: ``[(i, reduce(study, i, outcomes)), ...]``.
+
+    ``outcomes`` are, per horizon of ``ctx.durations[i]``, the point's
+    :class:`~dfl.simulate.SimulationResult` or the :class:`~dfl.simulate.SimulationDiverged`
+    its run raised (:meth:`dfl.study.Study.simulate_digital_horizons`, output ``ctx.output``).
+    ``reduce`` must be a module-level function (it is sent to the workers).
+    """
+    out = []
+    for i in range(start, stop):
+        study = point_study(ctx, i)
+        outcomes = study.simulate_digital_horizons(ctx.durations[i], output=ctx.output)
+        out.append((i, reduce(study, i, outcomes)))
+    return out
+
+
+#: What a forked worker of :func:`start_points` runs with: (context, reduce).
+_WORKER_STATE: tuple = ()
+
+
+def _worker_init(ctx: PointsContext, reduce: Callable) -> None:
+    global _WORKER_STATE
+    # a forked worker inherits the parent's signal handlers; the pool stops its workers with
+    # SIGTERM, which must end them whatever the parent installed (dfl's CLI turns SIGTERM
+    # into SystemExit for its own clean-up)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _WORKER_STATE = (ctx, reduce)
+
+
+def _worker_run(i: int) -> list:
+    ctx, reduce = _WORKER_STATE
+    return run_points(ctx, i, i + 1, reduce)
+
+
+class PointsJob:
+    """Points running (or to run, in this process) under :func:`start_points`; :meth:`result` waits."""
+
+    def __init__(self, ctx: PointsContext, reduce: Callable, order: list, pool=None, pending=None) -> None:
+        self._ctx, self._reduce, self._order = ctx, reduce, order
+        self._pool, self._pending = pool, pending
+        self._results: list | None = None
+
+    def result(self, progress: Callable | None = None) -> list:
+        """``reduce``'s value per point, in point order; ``progress(fraction)`` as points finish."""
+        if self._results is not None:
+            return self._results
+        total = len(self._ctx.points)
+        rows: list[Any] = [None] * total
+        done = 0
+        if self._pool is None:
+            for i in self._order:
+                for j, row in run_points(self._ctx, i, i + 1, self._reduce):
+                    rows[j] = row
+                done += 1
+                if progress is not None:
+                    progress(done / total)
+        else:
+            try:
+                for part in self._pending:
+                    for j, row in part:
+                        rows[j] = row
+                    done += 1
+                    if progress is not None:
+                        progress(done / total)
+                # let the workers finish on their own (terminate() would kill them)
+                self._pool.close()
+                self._pool.join()
+            finally:
+                self._pool.terminate()
+                self._pool = None
+        self._results = rows
+        return rows
+
+    def cancel(self) -> None:
+        """Stop the workers (a job whose result is not wanted any more)."""
+        if self._pool is not None:
+            self._pool.terminate()
+            self._pool.join()
+            self._pool = None
+
+
+def start_points(ctx: PointsContext, reduce: Callable, *, processes: int | None = None,
+                 cost: Callable[[int], float] | None = None) -> PointsJob:
+    """Start every point of ``ctx``: in this process (``processes`` 1) or on forked workers.
+
+    Parameters
+    ----------
+    ctx : PointsContext
+    reduce : callable(study, i, outcomes)
+        Module-level function; what it returns for a point is that point's result.
+    processes : int or None
+        Worker processes (forked, so that the compiled kernels are not loaded again); 1 runs
+        the points in this process when :meth:`PointsJob.result` is called; None uses every
+        core. The results are the same either way.
+    cost : callable(i) -> float, optional
+        Relative cost of point ``i``: the costliest start first.
+
+    Returns
+    -------
+    PointsJob
+    """
+    if processes is None:
+        processes = os.cpu_count() or 1
+    if isinstance(processes, bool) or not (isinstance(processes, int) and processes >= 1):
+        raise ValueError(f"processes must be an integer >= 1 (or None for every core), got {processes!r}")
+    n = len(ctx.points)
+    order = list(range(n))
+    if processes == 1 or n < 2 or "fork" not in multiprocessing.get_all_start_methods():
+        return PointsJob(ctx, reduce, order)
+    if cost is not None:
+        order.sort(key=lambda i: -cost(i))
+    pool = multiprocessing.get_context("fork").Pool(min(processes, n), initializer=_worker_init,
+                                                    initargs=(ctx, reduce))
+    return PointsJob(ctx, reduce, order, pool, pool.imap_unordered(_worker_run, order))
+
+
+class Pending:
+    """What is made of a :class:`PointsJob`'s (or another :class:`Pending`'s) result: ``finish(result)``.
+
+    :meth:`result` waits for the runs and returns ``finish`` of theirs, :meth:`cancel` stops them.
+    """
+
+    def __init__(self, job, finish) -> None:
+        self._job, self._finish = job, finish
+
+    def result(self, progress=None):
+        """What the runs give (``progress(fraction)`` as they finish)."""
+        return self._finish(self._job.result(progress))
+
+    def cancel(self) -> None:
+        """Stop the worker processes (nothing happens once :meth:`result` has returned)."""
+        self._job.cancel()

@@ -1,0 +1,99 @@
+"""Grid points run as study runs (dfl.sweep.points): the engine of dfl reproduce's perturbation table."""
+
+import ast
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dfl.report.sensitivity import _options, default_perturbations
+from dfl.study import StudyError, builtin_study_path, load_study
+from dfl.study.options import option_study_keys
+from dfl.sweep.points import point_study, points_context, run_points, start_points
+
+STUDY = load_study(builtin_study_path("puma560"))
+SRC = Path(__file__).resolve().parents[2] / "src" / "dfl" / "sweep"
+
+
+def _max_error(study, i, outcomes):
+    """A reduce: per horizon the worst joint's max |e| (or the divergence message)."""
+    return tuple(str(r) if isinstance(r, Exception) else float(np.max(r.summary().max_abs_error_rad))
+                 for r in outcomes)
+
+
+def test_every_cell_of_the_table_has_the_options_of_its_changes():
+    # the study rebuilt with the keys of a cell's changes simulates exactly the options the
+    # table's cell stands for (dataclasses.replace of the study's): every perturbation x design x delay
+    base = STUDY.simulation_options()
+    fields = [f.name for f in dataclasses.fields(base) if f.name != "duration_s"]
+    points, expected = [], []
+    for p in default_perturbations(STUDY.n):
+        for m in STUDY.design_spec().methods:
+            for d in p.delays:
+                opts = _options(STUDY, base, {**p.changes, "method": m, "delay_samples": d})
+                points.append(option_study_keys({f: getattr(opts, f) for f in fields
+                                                 if getattr(opts, f) != getattr(base, f)}))
+                expected.append(opts)
+    ctx = points_context(STUDY, points, [[2.0]] * len(points))
+    assert len(points) == 60
+    for i, opts in enumerate(expected):
+        assert point_study(ctx, i).simulation_options() == opts, points[i]
+
+
+def test_option_keys_of_quantization_and_motor_constants():
+    keys = option_study_keys({"encoder_counts": (4096.0, 2048.0), "motor_scale": (("km", (0.9, 0.8)),),
+                              "velocity": "backward_difference", "prewarp_rad_s": None})
+    assert keys == {"simulation.quantize": True, "simulation.encoder_counts": [4096.0, 2048.0],
+                    "simulation.mismatch.Jm_scale": 1.0, "simulation.mismatch.bm_scale": 1.0,
+                    "simulation.mismatch.km_scale": [0.9, 0.8], "simulation.mismatch.kb_scale": 1.0,
+                    "simulation.mismatch.R_scale": 1.0, "simulation.velocity_source": "backward_difference"}
+    assert option_study_keys({"encoder_counts": None}) == {"simulation.quantize": False}
+    with pytest.raises(ValueError, match="not fields of SimulationOptions: gain"):
+        option_study_keys({"gain": 1.0})
+    with pytest.raises(ValueError, match="no motor constant L"):
+        option_study_keys({"motor_scale": (("L", (1.0,) * 6),)})
+
+
+def test_a_point_is_the_run_of_its_study_at_every_horizon():
+    points = [{"simulation.method": "backward"}, {"simulation.delay_samples": 1, "simulation.mismatch.coulomb": True}]
+    ctx = points_context(STUDY, points, [[0.3, 0.2], [0.2]])
+    got = run_points(ctx, 0, 2, _max_error)
+    assert [i for i, _ in got] == [0, 1]
+    # each horizon equals its own run of the same study (built here through with_changes, as the CLI does)
+    a = STUDY.with_changes({"simulation": {"method": "backward"}})
+    b = STUDY.with_changes({"simulation": {"delay_samples": 1, "mismatch": {"coulomb": True}}})
+    want = [(float(np.max(a.simulate_digital(duration=0.3, output="dense").summary().max_abs_error_rad)),
+             float(np.max(a.simulate_digital(duration=0.2, output="dense").summary().max_abs_error_rad))),
+            (float(np.max(b.simulate_digital(duration=0.2, output="dense").summary().max_abs_error_rad)),)]
+    assert [row for _, row in got] == want
+
+
+def test_workers_give_the_rows_of_this_process_in_point_order():
+    points = [{"simulation.method": m, "simulation.delay_samples": d} for m in ("tustin", "backward") for d in (0, 1)]
+    ctx = points_context(STUDY, points, [[0.2]] * 4)
+    serial = start_points(ctx, _max_error, processes=1).result()
+    seen = []
+    forked = start_points(ctx, _max_error, processes=2, cost=lambda i: float(i)).result(progress=seen.append)
+    assert forked == serial and len(serial) == 4
+    assert seen == [0.25, 0.5, 0.75, 1.0]
+
+
+def test_bad_points_and_arguments():
+    ctx = points_context(STUDY, [{"simulation.delay_samples": -1}], [[0.1]])
+    with pytest.raises(StudyError, match="simulation.delay_samples"):
+        point_study(ctx, 0)
+    with pytest.raises(ValueError, match="processes"):
+        start_points(ctx, _max_error, processes=0)
+    with pytest.raises(ValueError, match="at least one horizon"):
+        points_context(STUDY, [{}], [[]])
+
+
+def test_the_engine_imports_neither_dask_nor_pandas_nor_the_report():
+    for name in ("spec.py", "plan.py", "points.py"):
+        tree = ast.parse((SRC / name).read_text())
+        mods = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+        mods |= {n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and not n.level}
+        mods |= {"dfl." + (n.module or "") for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.level == 2}
+        assert not {m for m in mods if m.split(".")[0] in ("dask", "pandas", "distributed")}, name
+        assert not {m for m in mods if m.startswith(("dfl.report", "dfl.cli", "dfl.compare"))}, name
