@@ -189,7 +189,7 @@ def _stage(progress, text: str, fraction: float) -> None:
 
 def run_paper_scenario(study=None, *, duration: float | None = None, backend: str = "compiled",
                        progress=None, precompile="auto", long_duration: float | None = LONG_DURATION_S,
-                       check_joint_limits: bool | None = None):
+                       check_joint_limits: bool | None = None, on_digital_ready=None):
     """Design and the runs of the paper (at its horizon and over a long one), without writing anything.
 
     Parameters
@@ -210,6 +210,11 @@ def run_paper_scenario(study=None, *, duration: float | None = None, backend: st
     check_joint_limits : bool, optional
         Refuse a trajectory outside the joint limits; default: the study's
         ``trajectory.check_limits``.
+    on_digital_ready : callable(), optional
+        Called once, after the first digital run, when this process holds the digital loop's
+        compiled kernels (a process forked then inherits them: :func:`reproduce` starts the
+        perturbation table's workers there). Without a precompiling child the digital runs
+        come first, so that this happens early; the runs are the same in any order.
 
     Returns
     -------
@@ -261,6 +266,8 @@ def run_paper_scenario(study=None, *, duration: float | None = None, backend: st
             parent_handshake(precompile, study)
         except Exception:  # only an optimization: the loops compile what they do not find
             pass
+    if precompile is None:   # nothing to wait for: the digital runs first (see on_digital_ready)
+        steps.sort(key=lambda step: step[1] is None)
     for i, (name, method, T) in enumerate(steps):
         if method is not None and precompile is not None:
             try:
@@ -299,7 +306,11 @@ def run_paper_scenario(study=None, *, duration: float | None = None, backend: st
             runs[name] = dataclasses.replace(part, metadata={**part.metadata, "diverged": str(exc),
                                                              "diverged_at_s": exc.time, "failure": exc})
         timings[name] = time.perf_counter() - t0
-    return design, runs, timings
+        if method is not None and on_digital_ready is not None:
+            on_digital_ready()
+            on_digital_ready = None
+    order = [name for name in RUN_NAMES if name in runs]
+    return design, {name: runs[name] for name in order}, {k: timings[k] for k in ["design", *order]}
 
 
 def _jsonable(x):
@@ -417,25 +428,28 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
     check_run_length(T, study.sampling_period(), opts.delay_samples,
                      duration_name="--duration" if duration is not None else "simulation.duration_s",
                      Ts_name="design.Ts_s", delay_name="simulation.delay_samples")
-    design, runs, timings = run_paper_scenario(study, duration=duration, backend=backend, progress=progress,
-                                               precompile=precompile, long_duration=long_duration,
-                                               check_joint_limits=check_joint_limits)
-    t_table = time.perf_counter()
-    table_runs = None
-    if backend == "compiled":
+    table: list = []    # [(the table's runs under way, when they started)]
+
+    def start_table():
         from .sensitivity import start_sensitivity_table
 
-        # the table's 60 runs go on in worker processes (grid points of the sweep engine) while this
-        # process analyses, draws the figures and runs the inductance section; collected at the end
-        table_runs = start_sensitivity_table(study, duration=float(runs["continuous"].t[-1]),
-                                             long_duration=LONG_DURATION_S if long_duration is None
-                                             else long_duration)
+        # the table's 60 runs go on in worker processes (grid points of the sweep engine), forked once
+        # this process holds the digital loop's kernels, while it makes the other runs, the figures and
+        # the inductance section; collected at the end
+        table.append((start_sensitivity_table(study, duration=T, long_duration=LONG_DURATION_S
+                                              if long_duration is None else long_duration), time.perf_counter()))
+
     try:
+        design, runs, timings = run_paper_scenario(study, duration=duration, backend=backend, progress=progress,
+                                                   precompile=precompile, long_duration=long_duration,
+                                                   check_joint_limits=check_joint_limits,
+                                                   on_digital_ready=start_table if backend == "compiled" else None)
+        table_runs, t_table = table[0] if table else (None, time.perf_counter())
         result = _analyse_and_write(study, out_dir, design, runs, timings, table_runs, t_table, duration=duration,
                                     progress=progress, force=force, command=command)
     finally:
-        if table_runs is not None:
-            table_runs.cancel()      # only does something when the table was not collected (an error)
+        if table:
+            table[0][0].cancel()      # only does something when the table was not collected (an error)
     _stage(progress, "done", 1.0)
     return result
 
