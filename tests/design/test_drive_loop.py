@@ -347,3 +347,28 @@ def test_pid_loop_matrix_poles_are_the_roots_of_the_characteristic_polynomial(de
     i, j = linear_sum_assignment(cost)
     assert cost[i, j].max() < 1e-6          # measured ~1e-12; roots of a degree <= 7 polynomial
     assert np.abs(poles).max() > 0.5        # a real loop, not all poles at 0
+
+
+@pytest.mark.parametrize("method", ["tustin", "prewarp", "backward", "filtered_tustin"])
+def test_compensator_state_space_is_scipys(method):
+    # the local tf2ss (no import of scipy.signal) gives scipy.signal.tf2ss's arrays bit for bit,
+    # on every discretization's compensator and on odd coefficients (unnormalized, near-zero lead)
+    import scipy.signal
+
+    from dfl.design.drive_loop import _tf2ss
+
+    kw = {"prewarp": 20.0} if method == "prewarp" else {}
+    c = discretize_pd(GAINS1, 0.01, method, **kw)
+    cases = [(c.num[0], c.den[0]), ([0.5, -0.25, 3.0], [2.0, -1.0, 0.3]), ([1e-3], [4.0, 0.1, -0.2, 0.05]),
+             ([7.0, 1.0], [0.0, 3.0, 1.5])]
+    for num, den in cases:
+        mine, ref = _tf2ss(np.trim_zeros(np.asarray(num, float), "f"), den), scipy.signal.tf2ss(
+            np.trim_zeros(np.asarray(num, float), "f"), den)
+        for a, b in zip(mine, ref):
+            assert a.shape == b.shape and np.array_equal(a, b), (method, num, den)
+    with pytest.warns(UserWarning, match="Badly conditioned"):
+        A, B, Cm, Dm = _tf2ss([1e-16, 1.0, 2.0], [1.0, 0.5, 0.1])
+    with pytest.warns(UserWarning):
+        ref = scipy.signal.tf2ss([1e-16, 1.0, 2.0], [1.0, 0.5, 0.1])
+    for a, b in zip((A, B, Cm, Dm), ref):
+        assert np.array_equal(a, b)

@@ -117,3 +117,14 @@ def test_frequency_response_is_frozen_and_compares_by_identity():
     # eq=False: equal arrays do not make equal results (no ambiguous array comparison), and each is
     # hashable by identity
     assert r1 == r1 and r1 != r2 and len({r1, r2}) == 2
+
+
+def test_frequency_response_is_python_controls_to_the_last_bit():
+    # evaluated without python-control: the same numbers as control.frequency_response
+    w = np.logspace(-1, 4, 400)
+    for g in (lqr_gains(n_joints=2), gains_direct([1000.0, 5.0, 0.3], [44.72, 3.0, 20.0], n_joints=3)):
+        fr = closed_loop_frequency_response(g, w)
+        for j in range(g.n_joints):
+            ref = control.frequency_response(closed_loop_tf(g, j), w)
+            assert np.array_equal(fr.magnitude[j], np.asarray(ref.magnitude).reshape(-1)), j
+            assert np.array_equal(fr.phase[j], np.asarray(ref.phase).reshape(-1)), j

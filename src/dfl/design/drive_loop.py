@@ -21,11 +21,11 @@ circle, and this module says where.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 
 from .._validation import as_vector
 
@@ -93,7 +93,34 @@ def _compensator_ss(num, den):
         raise ValueError("the compensator must be proper (deg num <= deg den)")
     if len(den) == 1:
         return np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[num[-1] / den[0]]])
-    A, B, C, D = scipy.signal.tf2ss(num, den)
+    return _tf2ss(num, den)
+
+
+def _tf2ss(num, den):
+    """``scipy.signal.tf2ss(num, den)`` for one proper ``num(z)/den(z)`` with ``len(den) > 1``.
+
+    The same arrays, by the same operations (the controllable canonical form after scipy's
+    ``normalize``), without importing :mod:`scipy.signal` (0.6 s at the start of
+    ``dfl reproduce`` and ``dfl simulate``); tests/design/test_drive_loop.py compares them.
+    """
+    num = np.atleast_2d(np.asarray(num, dtype=float))
+    den = np.trim_zeros(np.atleast_1d(np.asarray(den, dtype=float)), "f")
+    num, den = num / den[0], den / den[0]
+    lead = 0
+    for col in num.T:
+        if not np.allclose(col, 0, atol=1e-14):
+            break
+        lead += 1
+    if lead:
+        warnings.warn("Badly conditioned filter coefficients (numerator): the results may be meaningless",
+                      UserWarning, stacklevel=3)
+        num = num[:, min(lead, num.shape[1] - 1):]
+    K = len(den)
+    num = np.hstack((np.zeros((num.shape[0], K - num.shape[1])), num))
+    A = np.r_[-np.array([den[1:]]), np.eye(K - 2, K - 1)]
+    B = np.eye(K - 1, 1)
+    C = num[:, 1:] - np.outer(num[:, 0], den[1:])
+    D = np.atleast_2d(num[:, 0]).reshape((C.shape[0], B.shape[1]))
     return A, B, C, D
 
 

@@ -73,7 +73,12 @@ class ClosedLoopFrequencyResponse:
 
 
 def closed_loop_frequency_response(gains: OuterLoopGains, omega) -> ClosedLoopFrequencyResponse:
-    """Evaluate ``T(j omega)`` for each joint (``control.frequency_response``).
+    """Evaluate ``T(j omega)`` for each joint.
+
+    The numbers of ``control.frequency_response(closed_loop_tf(gains, j), omega)`` (the same
+    Horner evaluation of numerator and denominator at ``s = j omega``), without importing
+    python-control and scipy.signal (0.7 s at the start of ``dfl reproduce``);
+    tests/design/test_frequency.py compares them.
 
     Parameters
     ----------
@@ -87,8 +92,6 @@ def closed_loop_frequency_response(gains: OuterLoopGains, omega) -> ClosedLoopFr
     ClosedLoopFrequencyResponse
         magnitude and phase of shape (n, k).
     """
-    import control
-
     g = _check_gains(gains)
     w = np.array(omega, dtype=float, ndmin=1)
     if w.ndim != 1 or w.size == 0 or not np.all(np.isfinite(w)) or np.any(w <= 0):
@@ -101,9 +104,11 @@ def closed_loop_frequency_response(gains: OuterLoopGains, omega) -> ClosedLoopFr
         if key in done:
             mag[j], ph[j] = mag[done[key]], ph[done[key]]
             continue
-        resp = control.frequency_response(closed_loop_tf(g, j), w)
-        mag[j] = np.asarray(resp.magnitude).reshape(-1)
-        ph[j] = np.asarray(resp.phase).reshape(-1)
+        s = (1j * w).astype(complex)
+        resp = np.polyval(np.array([g.Kd[j], g.Kp[j]], dtype=float), s) / np.polyval(
+            np.array([1.0, g.Kd[j], g.Kp[j]], dtype=float), s)
+        mag[j] = np.abs(resp)
+        ph[j] = np.angle(resp)
         done[key] = j
     for a in (w, mag, ph):
         a.setflags(write=False)
