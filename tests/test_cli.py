@@ -125,6 +125,12 @@ def test_reproduce_refuses_a_file_as_output_dir(capsys, tmp_path):
     assert f.read_text() == "keep"
 
 
+def test_reproduce_refuses_negative_workers_before_work(capsys, tmp_path):
+    code, _, err = run(capsys, "reproduce", "--workers", "-1", "--out", str(tmp_path / "r"))
+    assert code == 2 and "--workers must be an integer >= 0, got -1" in err
+    assert not (tmp_path / "r").exists()
+
+
 def test_reproduce_short_horizon(capsys, tmp_path):
     code, out, _ = run(capsys, "reproduce", "--duration", "0.2", "--long-duration", "0.5", "--out", str(tmp_path / "r"),
                        "--quiet")

@@ -87,6 +87,15 @@ def test_report_md_has_each_claim_with_verdict(result):
     assert by_key["poles"].verdict.startswith("differs in the 4th decimal")
 
 
+def test_the_table_made_in_this_process_is_the_table_of_the_workers(result, tmp_path):
+    # --workers 0: the perturbation table's runs in this process, after the figures; the same cells
+    here = rp.reproduce(out_dir=tmp_path / "out", duration=DURATION, long_duration=LONG, workers=0)
+    assert here.sensitivity == result.sensitivity and len(here.sensitivity.cells) == 60
+    with pytest.raises(ValueError, match="workers must be an integer >= 0"):
+        rp.reproduce(out_dir=tmp_path / "bad", workers=-1)
+    assert not (tmp_path / "bad").exists()
+
+
 def test_failure_leaves_no_directory(tmp_path, monkeypatch):
     out = tmp_path / "out"
 

@@ -72,9 +72,9 @@ def test_a_point_is_the_run_of_its_study_at_every_horizon():
 def test_workers_give_the_rows_of_this_process_in_point_order():
     points = [{"simulation.method": m, "simulation.delay_samples": d} for m in ("tustin", "backward") for d in (0, 1)]
     ctx = points_context(STUDY, points, [[0.2]] * 4)
-    serial = start_points(ctx, _max_error, processes=1).result()
+    serial = start_points(ctx, _max_error, workers=0).result()
     seen = []
-    forked = start_points(ctx, _max_error, processes=2, cost=lambda i: float(i)).result(progress=seen.append)
+    forked = start_points(ctx, _max_error, workers=2, cost=lambda i: float(i)).result(progress=seen.append)
     assert forked == serial and len(serial) == 4
     assert seen == [0.25, 0.5, 0.75, 1.0]
 
@@ -83,8 +83,8 @@ def test_bad_points_and_arguments():
     ctx = points_context(STUDY, [{"simulation.delay_samples": -1}], [[0.1]])
     with pytest.raises(StudyError, match="simulation.delay_samples"):
         point_study(ctx, 0)
-    with pytest.raises(ValueError, match="processes"):
-        start_points(ctx, _max_error, processes=0)
+    with pytest.raises(ValueError, match="workers must be an integer >= 0"):
+        start_points(ctx, _max_error, workers=-1)
     with pytest.raises(ValueError, match="at least one horizon"):
         points_context(STUDY, [{}], [[]])
 

@@ -24,6 +24,9 @@ def _add_reproduce(sub) -> None:
     p.add_argument("--allow-outside-limits", action="store_true",
                    help="do not refuse a trajectory (or state) outside the joint limits "
                         "(as trajectory.check_limits = false)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="worker processes of the perturbation table, which run while the figures are drawn "
+                        "(default: one per core; 0: in this process)")
     _add_force(p)
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=_run_reproduce)
@@ -35,6 +38,8 @@ def _run_reproduce(args) -> int:
 
     check_output_dir(args.out, "--out", force=args.force)
     check_horizons(args.duration, args.long_duration, 0.0)  # the options alone, before the study is read
+    if args.workers is not None and args.workers < 0:
+        raise ValueError(f"--workers must be an integer >= 0, got {args.workers}")
     from ..report.reproduce import reproduce, start_digital_precompile
     from ..study import builtin_study_path
 
@@ -47,7 +52,7 @@ def _run_reproduce(args) -> int:
         result = reproduce(study, args.out, duration=args.duration, progress=_Progress(enabled=not args.quiet),
                            precompile=child, force=args.force, command=args.command_line,
                            long_duration=args.long_duration,
-                           check_joint_limits=False if args.allow_outside_limits else None)
+                           check_joint_limits=False if args.allow_outside_limits else None, workers=args.workers)
     finally:
         if child is not None and child.poll() is None:
             child.kill()

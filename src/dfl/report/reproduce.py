@@ -385,7 +385,8 @@ def _write_figures(directory: Path, study, design, runs, drive=()) -> list[str]:
 
 def reproduce(study=None, out_dir="out", *, duration: float | None = None, backend: str = "compiled",
               progress=None, precompile="auto", force: bool = False, command: str | None = None,
-              long_duration: float | None = LONG_DURATION_S, check_joint_limits: bool | None = None) -> ReproduceResult:
+              long_duration: float | None = LONG_DURATION_S, check_joint_limits: bool | None = None,
+              workers: int | None = None) -> ReproduceResult:
     """Reproduce the paper for a study and write every result into ``out_dir``.
 
     Parameters
@@ -411,12 +412,18 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
         :func:`run_paper_scenario`) and the long horizon of the perturbation table.
     check_joint_limits : bool, optional
         Default: the study's ``trajectory.check_limits``.
+    workers : int or None
+        Worker processes of the perturbation table (forked; default one per core): its
+        runs go on there while this process makes the other runs, the figures and the
+        inductance section. 0: they run in this process, at the end. The table is the same.
 
     Returns
     -------
     ReproduceResult
     """
     out_dir = check_output_dir(out_dir, force=force)
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 0):
+        raise ValueError(f"workers must be an integer >= 0 (or None for one per core), got {workers!r}")
     from ..study import builtin_study_path, load_study
 
     if study is None:
@@ -437,7 +444,8 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
         # this process holds the digital loop's kernels, while it makes the other runs, the figures and
         # the inductance section; collected at the end
         table.append((start_sensitivity_table(study, duration=T, long_duration=LONG_DURATION_S
-                                              if long_duration is None else long_duration), time.perf_counter()))
+                                              if long_duration is None else long_duration, workers=workers),
+                      time.perf_counter()))
 
     try:
         design, runs, timings = run_paper_scenario(study, duration=duration, backend=backend, progress=progress,

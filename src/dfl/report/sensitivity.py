@@ -207,9 +207,20 @@ def _case_rows(groups, n: int, point_rows) -> tuple:
     return tuple(rows)
 
 
+def _workers(processes) -> int | None:
+    """The engine's ``workers`` of a ``processes`` argument (1: this process; None: every core)."""
+    if processes is not None and (isinstance(processes, bool) or not isinstance(processes, int) or processes < 1):
+        raise ValueError(f"processes must be an integer >= 1 (or None for every core), got {processes!r}")
+    return 0 if processes == 1 else processes
+
+
 def start_sensitivity_runs(study, cases=None, *, duration: float | None = None, drive_loop: bool = True,
-                           processes: int | None = 1) -> Pending:
-    """Start :func:`sensitivity_runs` (same arguments) and return at once; ``.result(progress)`` gives its rows.
+                           workers: int | None = 0) -> Pending:
+    """Start :func:`sensitivity_runs` and return at once; ``.result(progress)`` gives its rows.
+
+    ``workers``: forked worker processes (0, the default: the runs are made in this
+    process when the rows are asked for; None: one per core); the other arguments are
+    :func:`sensitivity_runs`'.
 
     Each group of cases that differ in the duration only is one grid point of the sweep
     engine (:mod:`dfl.sweep.points`): the study's keys of the cases' options
@@ -238,7 +249,7 @@ def start_sensitivity_runs(study, cases=None, *, duration: float | None = None, 
     expected = tuple(tuple(o for _, _, o in g) for g in groups)
     ctx = points_context(study, points, [[o.duration_s for o in e] for e in expected])
     reduce = functools.partial(_reduce_point, expected=expected, drive_loop=drive_loop)
-    job = start_points(ctx, reduce, processes=processes, cost=lambda k: _expected_cost(groups[k]))
+    job = start_points(ctx, reduce, workers=workers, cost=lambda k: _expected_cost(groups[k]))
     return Pending(job, functools.partial(_case_rows, groups, len(cases)))
 
 
@@ -274,7 +285,7 @@ def sensitivity_runs(study, cases=None, *, duration: float | None = None, progre
     """
     del gains
     return start_sensitivity_runs(study, cases, duration=duration, drive_loop=drive_loop,
-                                  processes=processes).result(progress)
+                                  workers=_workers(processes)).result(progress)
 
 
 # ----------------------------------------------------------------------------- the full table
@@ -438,7 +449,7 @@ def sensitivity_table(study, *, duration: float | None = None, long_duration: fl
     """
     return start_sensitivity_table(study, duration=duration, long_duration=long_duration,
                                    perturbations=perturbations, designs=designs,
-                                   processes=processes).result(progress)
+                                   workers=_workers(processes)).result(progress)
 
 
 def _table(keys, perturbations, designs, duration, long_duration, rows) -> SensitivityTable:
@@ -460,8 +471,12 @@ def _table(keys, perturbations, designs, duration, long_duration, rows) -> Sensi
 
 def start_sensitivity_table(study, *, duration: float | None = None,
                             long_duration: float = DEFAULT_LONG_DURATION_S, perturbations=None, designs=None,
-                            processes: int | None = None) -> Pending:
-    """Start :func:`sensitivity_table` (same arguments but ``progress``) and return at once.
+                            workers: int | None = None) -> Pending:
+    """Start :func:`sensitivity_table` and return at once.
+
+    ``workers``: forked worker processes (None, the default: one per core; 0: the runs are
+    made in this process when the table is asked for); the other arguments are
+    :func:`sensitivity_table`'s.
 
     The table's runs go on in the worker processes while the caller does other work
     (``dfl reproduce`` draws its figures); ``.result(progress)`` waits for them and gives
@@ -481,7 +496,7 @@ def start_sensitivity_table(study, *, duration: float | None = None,
     cases = [SensitivityCase(f"{p.label}; {m}; delay {d}; {T:g} s",
                              {**p.changes, "method": m, "delay_samples": d, "duration_s": T})
              for T in (duration, long_duration) for p, m, d in keys]
-    return Pending(start_sensitivity_runs(study, cases, processes=processes),
+    return Pending(start_sensitivity_runs(study, cases, workers=workers),
                    functools.partial(_table, keys, perturbations, designs, duration, long_duration))
 
 

@@ -173,19 +173,19 @@ class PointsJob:
             self._pool = None
 
 
-def start_points(ctx: PointsContext, reduce: Callable, *, processes: int | None = None,
+def start_points(ctx: PointsContext, reduce: Callable, *, workers: int | None = None,
                  cost: Callable[[int], float] | None = None) -> PointsJob:
-    """Start every point of ``ctx``: in this process (``processes`` 1) or on forked workers.
+    """Start every point of ``ctx``: in this process (``workers`` 0) or on forked worker processes.
 
     Parameters
     ----------
     ctx : PointsContext
     reduce : callable(study, i, outcomes)
         Module-level function; what it returns for a point is that point's result.
-    processes : int or None
-        Worker processes (forked, so that the compiled kernels are not loaded again); 1 runs
-        the points in this process when :meth:`PointsJob.result` is called; None uses every
-        core. The results are the same either way.
+    workers : int or None
+        Worker processes (forked, so that they inherit the compiled kernels this process
+        holds); 0 runs the points in this process when :meth:`PointsJob.result` is called;
+        None: one per core. The results are the same either way.
     cost : callable(i) -> float, optional
         Relative cost of point ``i``: the costliest start first.
 
@@ -193,17 +193,17 @@ def start_points(ctx: PointsContext, reduce: Callable, *, processes: int | None 
     -------
     PointsJob
     """
-    if processes is None:
-        processes = os.cpu_count() or 1
-    if isinstance(processes, bool) or not (isinstance(processes, int) and processes >= 1):
-        raise ValueError(f"processes must be an integer >= 1 (or None for every core), got {processes!r}")
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if isinstance(workers, bool) or not (isinstance(workers, int) and workers >= 0):
+        raise ValueError(f"workers must be an integer >= 0 (or None for one per core), got {workers!r}")
     n = len(ctx.points)
     order = list(range(n))
-    if processes == 1 or n < 2 or "fork" not in multiprocessing.get_all_start_methods():
-        return PointsJob(ctx, reduce, order)
     if cost is not None:
         order.sort(key=lambda i: -cost(i))
-    pool = multiprocessing.get_context("fork").Pool(min(processes, n), initializer=_worker_init,
+    if workers == 0 or n == 0 or "fork" not in multiprocessing.get_all_start_methods():
+        return PointsJob(ctx, reduce, list(range(n)))
+    pool = multiprocessing.get_context("fork").Pool(min(workers, n), initializer=_worker_init,
                                                     initargs=(ctx, reduce))
     return PointsJob(ctx, reduce, order, pool, pool.imap_unordered(_worker_run, order))
 
