@@ -97,3 +97,22 @@ def test_the_engine_imports_neither_dask_nor_pandas_nor_the_report():
         mods |= {"dfl." + (n.module or "") for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.level == 2}
         assert not {m for m in mods if m.split(".")[0] in ("dask", "pandas", "distributed")}, name
         assert not {m for m in mods if m.startswith(("dfl.report", "dfl.cli", "dfl.compare"))}, name
+
+
+def _power(x, *, p):
+    return x ** p, __import__("os").getpid()
+
+
+def test_a_call_in_a_forked_process_is_the_call_here():
+    import os
+
+    from dfl.sweep.points import start_call
+
+    there, here = start_call(_power, 3, p=4), start_call(_power, 3, p=4, workers=0)
+    (a, pid_there), (b, pid_here) = there.result(), here.result()
+    assert a == b == 81 and pid_here == os.getpid() != pid_there
+    with pytest.raises(ValueError, match="workers must be 0 or 1"):
+        start_call(_power, 3, p=4, workers=2)
+    failing = start_call(_power, "x", p=2)
+    with pytest.raises(TypeError):
+        failing.result()

@@ -240,12 +240,14 @@ def insert_section(report: str, lines: list[str], heading: str = "## What the pa
     return report[:j].rstrip("\n") + "\n\n" + text + report[j:]
 
 
-def add_to_report(study, directory, summary: dict, report: str, *, duration=None) -> tuple[str, list[str]]:
-    """Run :func:`inductance_study`, put it under ``summary["inductance"]``, save the figure in
-    ``directory`` and return the report with the section inserted and the new file names."""
+def add_to_report(study, directory, summary: dict, report: str, *, duration=None,
+                  data: dict | None = None) -> tuple[str, list[str]]:
+    """Run :func:`inductance_study` (or take its ``data``), put it under ``summary["inductance"]``, save the
+    figure in ``directory`` and return the report with the section inserted and the new file names."""
     from .figures import save_figure
 
-    data = inductance_study(study, duration=duration)
+    if data is None:
+        data = inductance_study(study, duration=duration)
     summary["inductance"] = data
     save_figure(inductance_figure(data), __import__("pathlib").Path(directory) / FIGURE_FILE)
     return insert_section(report, inductance_section(data)), [FIGURE_FILE]

@@ -435,17 +435,20 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
     check_run_length(T, study.sampling_period(), opts.delay_samples,
                      duration_name="--duration" if duration is not None else "simulation.duration_s",
                      Ts_name="design.Ts_s", delay_name="simulation.delay_samples")
-    table: list = []    # [(the table's runs under way, when they started)]
+    table: list = []    # [(the table's runs under way, when they started), the inductance section's runs]
 
     def start_table():
+        from ..sweep.points import start_call
+        from .inductance import inductance_study
         from .sensitivity import start_sensitivity_table
 
-        # the table's 60 runs go on in worker processes (grid points of the sweep engine), forked once
-        # this process holds the digital loop's kernels, while it makes the other runs, the figures and
-        # the inductance section; collected at the end
+        # the table's 60 runs go on in worker processes (grid points of the sweep engine), and the
+        # inductance section's runs in one more, forked once this process holds the digital loop's
+        # kernels, while it makes the other runs and the figures; collected at the end
         table.append((start_sensitivity_table(study, duration=T, long_duration=LONG_DURATION_S
                                               if long_duration is None else long_duration, workers=workers),
                       time.perf_counter()))
+        table.append(start_call(inductance_study, study, duration=duration, workers=0 if workers == 0 else 1))
 
     try:
         design, runs, timings = run_paper_scenario(study, duration=duration, backend=backend, progress=progress,
@@ -454,18 +457,20 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
                                                    on_digital_ready=start_table if backend == "compiled" else None)
         table_runs, t_table = table[0] if table else (None, time.perf_counter())
         result = _analyse_and_write(study, out_dir, design, runs, timings, table_runs, t_table, duration=duration,
-                                    progress=progress, force=force, command=command)
+                                    progress=progress, force=force, command=command,
+                                    inductance_runs=table[1] if table else None)
     finally:
-        if table:
-            table[0][0].cancel()      # only does something when the table was not collected (an error)
+        for job in ([table[0][0], table[1]] if table else []):
+            job.cancel()      # only does something when a job was not collected (an error)
     _stage(progress, "done", 1.0)
     return result
 
 
 def _analyse_and_write(study, out_dir, design, runs, timings, table_runs, t_table, *, duration, progress, force,
-                       command) -> ReproduceResult:
+                       command, inductance_runs=None) -> ReproduceResult:
     """Everything of :func:`reproduce` after the paper's runs: verdicts, claims, figures, the inductance
-    section, the perturbation table (``table_runs`` under way since ``t_table``), the files."""
+    section (its data from ``inductance_runs`` when under way), the perturbation table (``table_runs``
+    under way since ``t_table``), the files."""
     from ..design import analyze_drive_loops
 
     drive = analyze_drive_loops(design, study.plant(), hold_pose(study, float(runs["continuous"].t[-1])),
@@ -491,7 +496,8 @@ def _analyse_and_write(study, out_dir, design, runs, timings, table_runs, t_tabl
         from .inductance import FIGURE_FILE, add_to_report, inductance_section, insert_section
         t0 = time.perf_counter()
         section: dict = {}
-        _, new_files = add_to_report(study, tmp, section, "", duration=duration)  # the inductance the paper neglects
+        _, new_files = add_to_report(study, tmp, section, "", duration=duration,  # the inductance the paper neglects
+                                     data=None if inductance_runs is None else inductance_runs.result())
         timings["inductance"] = time.perf_counter() - t0
         t_wait = time.perf_counter()
         sensitivity = None

@@ -38,7 +38,7 @@ from typing import Any, Callable
 from .spec import apply_overrides, build_study, study_data
 
 __all__ = ["PointsContext", "points_context", "point_study", "run_points", "start_points", "PointsJob",
-           "Pending"]
+           "Pending", "start_call", "CallJob"]
 
 
 @dataclass(frozen=True)
@@ -224,3 +224,56 @@ class Pending:
     def cancel(self) -> None:
         """Stop the worker processes (nothing happens once :meth:`result` has returned)."""
         self._job.cancel()
+
+
+#: What the forked process of :func:`start_call` runs: (function, args, kwargs).
+_CALL_STATE: tuple = ()
+
+
+def _call_init(fn: Callable, args: tuple, kwargs: dict) -> None:
+    global _CALL_STATE
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)    # as _worker_init
+    _CALL_STATE = (fn, args, kwargs)
+
+
+def _call_run():
+    fn, args, kwargs = _CALL_STATE
+    return fn(*args, **kwargs)
+
+
+class CallJob:
+    """``fn(*args, **kwargs)`` under way in a forked process (:func:`start_call`); :meth:`result` waits."""
+
+    def __init__(self, fn: Callable, args: tuple, kwargs: dict, pool=None) -> None:
+        self._call, self._pool = (fn, args, kwargs), pool
+        self._pending = None if pool is None else pool.apply_async(_call_run)
+
+    def result(self, progress: Callable | None = None):
+        """The function's value (its exception is raised here); ``progress`` is not used."""
+        fn, args, kwargs = self._call
+        if self._pool is None:
+            return fn(*args, **kwargs)
+        try:
+            assert self._pending is not None
+            return self._pending.get()
+        finally:
+            self.cancel()
+
+    def cancel(self) -> None:
+        """Stop the process."""
+        if self._pool is not None:
+            self._pool.terminate()
+            self._pool.join()
+            self._pool = None
+
+
+def start_call(fn: Callable, *args, workers: int = 1, **kwargs) -> CallJob:
+    """Start ``fn(*args, **kwargs)`` in a forked process (it inherits everything, nothing is pickled
+    but the value it returns) and return at once; ``workers=0``: called in this process by
+    :meth:`CallJob.result`. The value is the same either way."""
+    if isinstance(workers, bool) or workers not in (0, 1):
+        raise ValueError(f"workers must be 0 or 1, got {workers!r}")
+    if workers == 0 or "fork" not in multiprocessing.get_all_start_methods():
+        return CallJob(fn, args, kwargs)
+    pool = multiprocessing.get_context("fork").Pool(1, initializer=_call_init, initargs=(fn, args, kwargs))
+    return CallJob(fn, args, kwargs, pool)
