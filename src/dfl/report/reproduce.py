@@ -65,7 +65,11 @@ class ReproduceResult:
     files : tuple of str
         Files written, relative to ``out_dir``.
     timings_s : dict
-        Wall-clock seconds per stage.
+        Wall-clock seconds per stage: the design, each run, ``figures_and_report`` (the CSV
+        files and figures), ``inductance``, ``sensitivity`` (from the start of the
+        perturbation table's runs to their collection: they run in worker processes while
+        this one does the stages after the paper's runs) and ``sensitivity_wait`` (how long
+        this process waited for them at the end).
     drive : tuple of DriveLoopAnalysis
         The loop on the electrically driven arm at the hold pose, per method and delay.
     sensitivity : SensitivityTable or None
@@ -185,7 +189,7 @@ def _stage(progress, text: str, fraction: float) -> None:
 
 def run_paper_scenario(study=None, *, duration: float | None = None, backend: str = "compiled",
                        progress=None, precompile="auto", long_duration: float | None = LONG_DURATION_S,
-                       check_joint_limits: bool | None = None):
+                       check_joint_limits: bool | None = None, on_digital_ready=None):
     """Design and the runs of the paper (at its horizon and over a long one), without writing anything.
 
     Parameters
@@ -206,6 +210,11 @@ def run_paper_scenario(study=None, *, duration: float | None = None, backend: st
     check_joint_limits : bool, optional
         Refuse a trajectory outside the joint limits; default: the study's
         ``trajectory.check_limits``.
+    on_digital_ready : callable(), optional
+        Called once, after the first digital run, when this process holds the digital loop's
+        compiled kernels (a process forked then inherits them: :func:`reproduce` starts the
+        perturbation table's workers there). Without a precompiling child the digital runs
+        come first, so that this happens early; the runs are the same in any order.
 
     Returns
     -------
@@ -257,6 +266,8 @@ def run_paper_scenario(study=None, *, duration: float | None = None, backend: st
             parent_handshake(precompile, study)
         except Exception:  # only an optimization: the loops compile what they do not find
             pass
+    if precompile is None:   # nothing to wait for: the digital runs first (see on_digital_ready)
+        steps.sort(key=lambda step: step[1] is None)
     for i, (name, method, T) in enumerate(steps):
         if method is not None and precompile is not None:
             try:
@@ -295,7 +306,11 @@ def run_paper_scenario(study=None, *, duration: float | None = None, backend: st
             runs[name] = dataclasses.replace(part, metadata={**part.metadata, "diverged": str(exc),
                                                              "diverged_at_s": exc.time, "failure": exc})
         timings[name] = time.perf_counter() - t0
-    return design, runs, timings
+        if method is not None and on_digital_ready is not None:
+            on_digital_ready()
+            on_digital_ready = None
+    order = [name for name in RUN_NAMES if name in runs]
+    return design, {name: runs[name] for name in order}, {k: timings[k] for k in ["design", *order]}
 
 
 def _jsonable(x):
@@ -370,7 +385,8 @@ def _write_figures(directory: Path, study, design, runs, drive=()) -> list[str]:
 
 def reproduce(study=None, out_dir="out", *, duration: float | None = None, backend: str = "compiled",
               progress=None, precompile="auto", force: bool = False, command: str | None = None,
-              long_duration: float | None = LONG_DURATION_S, check_joint_limits: bool | None = None) -> ReproduceResult:
+              long_duration: float | None = LONG_DURATION_S, check_joint_limits: bool | None = None,
+              workers: int | None = None) -> ReproduceResult:
     """Reproduce the paper for a study and write every result into ``out_dir``.
 
     Parameters
@@ -396,12 +412,18 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
         :func:`run_paper_scenario`) and the long horizon of the perturbation table.
     check_joint_limits : bool, optional
         Default: the study's ``trajectory.check_limits``.
+    workers : int or None
+        Worker processes of the perturbation table (forked; default one per core): its
+        runs go on there while this process makes the other runs, the figures and the
+        inductance section. 0: they run in this process, at the end. The table is the same.
 
     Returns
     -------
     ReproduceResult
     """
     out_dir = check_output_dir(out_dir, force=force)
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 0):
+        raise ValueError(f"workers must be an integer >= 0 (or None for one per core), got {workers!r}")
     from ..study import builtin_study_path, load_study
 
     if study is None:
@@ -413,21 +435,44 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
     check_run_length(T, study.sampling_period(), opts.delay_samples,
                      duration_name="--duration" if duration is not None else "simulation.duration_s",
                      Ts_name="design.Ts_s", delay_name="simulation.delay_samples")
+    table: list = []    # [(the table's runs under way, when they started), the inductance section's runs]
+
+    def start_table():
+        from ..sweep.points import start_call
+        from .inductance import inductance_study
+        from .sensitivity import start_sensitivity_table
+
+        # the table's 60 runs go on in worker processes (grid points of the sweep engine), and the
+        # inductance section's runs in one more, forked once this process holds the digital loop's
+        # kernels, while it makes the other runs and the figures; collected at the end
+        table.append((start_sensitivity_table(study, duration=T, long_duration=LONG_DURATION_S
+                                              if long_duration is None else long_duration, workers=workers),
+                      time.perf_counter()))
+        table.append(start_call(inductance_study, study, duration=duration, workers=0 if workers == 0 else 1))
+
+    try:
+        design, runs, timings = run_paper_scenario(study, duration=duration, backend=backend, progress=progress,
+                                                   precompile=precompile, long_duration=long_duration,
+                                                   check_joint_limits=check_joint_limits,
+                                                   on_digital_ready=start_table if backend == "compiled" else None)
+        table_runs, t_table = table[0] if table else (None, time.perf_counter())
+        result = _analyse_and_write(study, out_dir, design, runs, timings, table_runs, t_table, duration=duration,
+                                    progress=progress, force=force, command=command,
+                                    inductance_runs=table[1] if table else None)
+    finally:
+        for job in ([table[0][0], table[1]] if table else []):
+            job.cancel()      # only does something when a job was not collected (an error)
+    _stage(progress, "done", 1.0)
+    return result
+
+
+def _analyse_and_write(study, out_dir, design, runs, timings, table_runs, t_table, *, duration, progress, force,
+                       command, inductance_runs=None) -> ReproduceResult:
+    """Everything of :func:`reproduce` after the paper's runs: verdicts, claims, figures, the inductance
+    section (its data from ``inductance_runs`` when under way), the perturbation table (``table_runs``
+    under way since ``t_table``), the files."""
     from ..design import analyze_drive_loops
 
-    design, runs, timings = run_paper_scenario(study, duration=duration, backend=backend, progress=progress,
-                                               precompile=precompile, long_duration=long_duration,
-                                               check_joint_limits=check_joint_limits)
-    t0 = time.perf_counter()
-    sensitivity = None
-    if backend == "compiled":
-        from .sensitivity import sensitivity_table
-
-        sensitivity = sensitivity_table(study, duration=float(runs["continuous"].t[-1]),
-                                        long_duration=LONG_DURATION_S if long_duration is None else long_duration,
-                                        progress=lambda f: _stage(progress, "delay, quantization, model error",
-                                                                  0.8 + 0.1 * f))
-    timings["sensitivity"] = time.perf_counter() - t0
     drive = analyze_drive_loops(design, study.plant(), hold_pose(study, float(runs["continuous"].t[-1])),
                                 velocity=study.simulation_options().velocity)
     plant_true = study.simulation_plants()[0]
@@ -439,7 +484,7 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
                                      trajectory=study.trajectory(), velocity=velocity,
                                      failure=r.metadata.get("failure"))
     claims = tuple(evaluate_claims(study, design, runs, drive, verdicts=verdicts))
-    _stage(progress, "figures and report", 0.9)
+    _stage(progress, "figures and report", 0.8)
     t0 = time.perf_counter()
     with atomic_directory(out_dir, force=force, command=command) as tmp:
         files = []
@@ -448,11 +493,23 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
             files.append(f"timeseries_{name}.csv")
         files += _write_figures(tmp, study, design, runs, drive)
         timings["figures_and_report"] = time.perf_counter() - t0
+        from .inductance import FIGURE_FILE, add_to_report, inductance_section, insert_section
+        t0 = time.perf_counter()
+        section: dict = {}
+        _, new_files = add_to_report(study, tmp, section, "", duration=duration,  # the inductance the paper neglects
+                                     data=None if inductance_runs is None else inductance_runs.result())
+        timings["inductance"] = time.perf_counter() - t0
+        t_wait = time.perf_counter()
+        sensitivity = None
+        if table_runs is not None:
+            sensitivity = table_runs.result(lambda f: _stage(progress, "delay, quantization, model error",
+                                                             0.85 + 0.1 * f))
+        timings["sensitivity"] = time.perf_counter() - t_table
+        timings["sensitivity_wait"] = time.perf_counter() - t_wait
         summary = _summary_dict(design, runs, claims, timings, drive, sensitivity, verdicts)
         summary.update(report_metadata(study, design, runs, drive, figure_files=FIGURE_FILES,  # captions, params
                                        sensitivity=sensitivity, command=command))
-        from .inductance import FIGURE_FILE, add_to_report, inductance_section, insert_section
-        _, new_files = add_to_report(study, tmp, summary, "", duration=duration)  # the inductance the paper neglects
+        summary["inductance"] = section["inductance"]
         summary["figures"][FIGURE_FILE] = inductance_caption(summary["inductance"])
         report_text = insert_section(format_report(study, design, runs, claims, summary["figures"], drive, sensitivity,
                                                    verdicts), inductance_section(summary["inductance"]))
@@ -461,7 +518,6 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
         write_text_atomic(tmp / "report.md", report_text)
         write_report_html(tmp, json.loads((tmp / "summary.json").read_text()))  # report.html from summary.json
         files += ["summary.json", "report.md", REPORT_HTML]
-    _stage(progress, "done", 1.0)
     return ReproduceResult(out_dir=Path(out_dir), design=design, runs=runs, claims=claims,
                            files=tuple(sorted(files)), timings_s=timings, drive=drive, sensitivity=sensitivity,
                            verdicts=verdicts)

@@ -28,260 +28,39 @@ pose, with the cell's design, delay and velocity source. It is given only to cel
 whose plant is the analysed one (nominal, delay, quantization rows); the rows with
 model error or friction are judged on their time series alone.
 
-:func:`sensitivity_runs` is the building block: one row of metrics per
-:class:`SensitivityCase` (any change of :class:`dfl.study.SimulationOptions`).
+:func:`sensitivity_runs` is the building block (:mod:`dfl.report.sensitivity_runs`, its
+names importable from here too): one row of metrics per :class:`SensitivityCase` (any
+change of :class:`dfl.study.SimulationOptions`), each run a grid point of the sweep engine
+(:mod:`dfl.sweep.points`). :func:`start_sensitivity_table` returns while the runs go on.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
-import multiprocessing
-import os
-import signal
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..simulate.results import alternating_component
-from .scenario import hold_pose
+# the building block (cases, runs, rows) lives in sensitivity_runs; its names are this module's too
+from .sensitivity_runs import (DEFAULT_ENCODER_COUNTS, SensitivityCase, SensitivityRow, _options,  # noqa: F401
+                               _workers, default_cases, sensitivity_runs, start_sensitivity_runs)
 
 if TYPE_CHECKING:
-    from ..simulate.verdict import RunVerdict
+    from ..sweep.points import Pending
 
 __all__ = ["SensitivityCase", "SensitivityRow", "Perturbation", "SensitivityCell", "SensitivityTable",
            "default_cases", "default_perturbations", "sensitivity_runs", "sensitivity_table",
+           "start_sensitivity_runs", "start_sensitivity_table",
            "sensitivity_findings", "format_sensitivity_table", "DEFAULT_LONG_DURATION_S",
            "DEFAULT_ENCODER_COUNTS"]
 
 #: Long horizon of the table, s (``dfl reproduce --long-duration``).
 DEFAULT_LONG_DURATION_S = 10.0
-#: Encoder resolution of the quantization rows, counts per motor revolution.
-DEFAULT_ENCODER_COUNTS = 4096.0
 #: The paper's tracking specification, rad.
 TRACKING_SPEC_RAD = 0.008
-
-
-@dataclass(frozen=True)
-class SensitivityCase:
-    """One variation of the study's simulation options.
-
-    Attributes
-    ----------
-    label : str
-        What changes, in words.
-    changes : dict
-        Fields of :class:`dfl.study.SimulationOptions` to replace (``method``,
-        ``delay_samples``, ``encoder_counts``, ``velocity``, ``mass_scale``,
-        ``payload_kg``, ``motor_scale``, ``coulomb`` ...).
-    """
-
-    label: str
-    changes: dict
-
-
-@dataclass(frozen=True)
-class SensitivityRow:
-    """Metrics of one case (per-joint arrays, shape (n,), or None if it diverged).
-
-    ``verdict`` is the run's :class:`~dfl.simulate.verdict.RunVerdict` (``diverged`` for a
-    run that raised); ``delay_samples`` the delay it ran with.
-    """
-
-    label: str
-    method: str
-    max_abs_error_rad: np.ndarray | None
-    rms_error_rad: np.ndarray | None
-    max_abs_voltage_V: np.ndarray | None
-    saturated_fraction: np.ndarray | None
-    alternating_voltage_V: np.ndarray | None
-    diverged: str = ""
-    verdict: RunVerdict | None = None
-    delay_samples: int = 0
-
-    def to_dict(self) -> dict:
-        def lst(a):
-            return None if a is None else np.asarray(a).tolist()
-        return {"label": self.label, "method": self.method, "delay_samples": self.delay_samples,
-                "max_abs_error_rad": lst(self.max_abs_error_rad),
-                "rms_error_rad": lst(self.rms_error_rad), "max_abs_voltage_V": lst(self.max_abs_voltage_V),
-                "saturated_fraction": lst(self.saturated_fraction),
-                "alternating_voltage_V": lst(self.alternating_voltage_V), "diverged": self.diverged,
-                "verdict": None if self.verdict is None else self.verdict.verdict,
-                "verdict_evidence": None if self.verdict is None else self.verdict.to_dict()}
-
-
-def default_cases(n: int, counts: float = DEFAULT_ENCODER_COUNTS) -> tuple:
-    """The paper's Tustin loop with one change each, then the alternatives with all of them.
-
-    ``counts`` is the encoder resolution, counts per motor revolution. (The full table of
-    :func:`sensitivity_table` runs every perturbation on every design; these cases are a
-    short list for quick checks.)
-    """
-    heavy = {"mass_scale": tuple([1.2] * n), "payload_kg": 1.0}
-    enc = {"encoder_counts": tuple([counts] * n), "velocity": "backward_difference"}
-    everything = {"delay_samples": 1, **enc, **heavy, "coulomb": True}
-    return (
-        SensitivityCase("Tustin, as the paper", {"method": "tustin"}),
-        SensitivityCase("Tustin, one-sample computation delay", {"method": "tustin", "delay_samples": 1}),
-        SensitivityCase(f"Tustin, encoder {counts:g} counts/rev, backward-difference velocity",
-                        {"method": "tustin", **enc}),
-        SensitivityCase("Tustin, true masses +20 %, 1 kg payload (model error)", {"method": "tustin", **heavy}),
-        SensitivityCase("Tustin, motor Coulomb friction in the plant", {"method": "tustin", "coulomb": True}),
-        SensitivityCase("Tustin, all of the above", {"method": "tustin", **everything}),
-        SensitivityCase("backward difference, all of the above", {"method": "backward", **everything}),
-        SensitivityCase("filtered PD (Tustin), all of the above", {"method": "filtered_tustin", **everything}),
-    )
-
-
-def _options(study, base, changes: dict):
-    changes = dict(changes)
-    if changes.get("method") == "prewarp" and base.prewarp_rad_s is None:
-        changes["prewarp_rad_s"] = study.design_spec().prewarp_rad_s
-    return dataclasses.replace(base, **changes)
-
-
-def _run_group(study, group, gains) -> list:
-    """The cases of ``group`` ((index, label, options, rho), options equal but for the duration)
-    from one run to the longest duration: ``(index, row)`` each, a diverging run a row, never an
-    exception. Each run is the one ``study.simulate_digital`` makes with its options
-    (:meth:`dfl.study.Study.simulate_digital_horizons`)."""
-    from ..simulate import SimulationDiverged
-    from ..simulate.verdict import classify_failure, classify_run
-
-    # dense output, as `dfl simulate`: the extremes between samples count too
-    outcomes = study.simulate_digital_horizons([t[2].duration_s for t in group], options=group[0][2], gains=gains,
-                                               output="dense")
-    rows = []
-    for (i, label, opts, rho), r in zip(group, outcomes):
-        if isinstance(r, SimulationDiverged):
-            rows.append((i, SensitivityRow(label, opts.method, None, None, None, None, None, diverged=str(r),
-                                           verdict=classify_failure(r, spectral_radius=rho),
-                                           delay_samples=opts.delay_samples)))
-            continue
-        s = r.summary()
-        rows.append((i, SensitivityRow(label, opts.method, s.max_abs_error_rad, s.rms_error_rad, s.max_abs_voltage_V,
-                                       s.saturated_fraction, alternating_component(r.V_samples),
-                                       verdict=classify_run(r, spectral_radius=rho), delay_samples=opts.delay_samples)))
-    return rows
-
-
-def _same_run(a, b) -> bool:
-    """Whether two cases' options differ in the duration only (one run gives both)."""
-    return dataclasses.replace(a, duration_s=b.duration_s) == b
-
-
-#: What a forked worker process of :func:`sensitivity_runs` runs with: (study, gains).
-_WORKER_STATE: tuple = ()
-
-
-def _worker_init(study, gains) -> None:
-    global _WORKER_STATE
-    # a forked worker inherits the parent's signal handlers; the pool stops its workers with
-    # SIGTERM, which must end them whatever the parent installed (dfl's CLI turns SIGTERM
-    # into SystemExit for its own clean-up)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    _WORKER_STATE = (study, gains)
-
-
-def _worker_run(group):
-    study, gains = _WORKER_STATE
-    return _run_group(study, group, gains)
-
-
-def _expected_cost(group) -> float:
-    """Relative cost of a group's run, to start the slow ones first (friction makes the integrator stiff)."""
-    return max(t[2].duration_s for t in group) * (20.0 if group[0][2].coulomb else 1.0)
-
-
-def sensitivity_runs(study, cases=None, *, duration: float | None = None, progress=None, gains=None,
-                     drive_loop: bool = True, processes: int | None = 1) -> tuple:
-    """Run each case's digital loop and collect its metrics and verdict.
-
-    Parameters
-    ----------
-    study : dfl.study.Study
-    cases : sequence of SensitivityCase, optional
-        Default :func:`default_cases`.
-    duration : float, optional
-        Simulated time, s (default the study's).
-    progress : callable(fraction), optional
-    gains : OuterLoopGains, optional
-        The study's gains (computed once when omitted).
-    drive_loop : bool
-        Give the verdict the drive-loop spectral radius of cases without model error
-        (default True; see the module docstring).
-    processes : int or None
-        Worker processes (forked, so the compiled kernels are not compiled again); 1
-        (default) runs in this process, None uses every core. The rows are the same
-        either way, in the order of ``cases``. Cases that differ in the duration only
-        share one run (:meth:`dfl.study.Study.simulate_digital_horizons`).
-
-    Returns
-    -------
-    tuple of SensitivityRow
-    """
-    base = study.simulation_options()
-    if duration is not None:
-        base = dataclasses.replace(base, duration_s=float(duration))
-    cases = default_cases(study.n) if cases is None else tuple(cases)
-    gains = study.gains() if gains is None else gains
-    if processes is None:
-        processes = os.cpu_count() or 1
-    if not (isinstance(processes, int) and processes >= 1):
-        raise ValueError(f"processes must be an integer >= 1 (or None for every core), got {processes!r}")
-    tasks = []
-    radii: dict = {}
-    for i, case in enumerate(cases):
-        opts = _options(study, base, case.changes)
-        rho = None
-        if drive_loop and not opts.has_mismatch:
-            rho = _drive_loop_radius(study, opts, gains, radii)
-        tasks.append((i, case.label, opts, rho))
-    groups: list = []
-    for task in tasks:
-        group = next((g for g in groups if _same_run(g[0][2], task[2])), None)
-        if group is None:
-            groups.append([task])
-        else:
-            group.append(task)
-    rows: list = [None] * len(tasks)
-    done = 0
-    if processes == 1 or len(groups) < 2 or "fork" not in multiprocessing.get_all_start_methods():
-        for group in groups:
-            for i, row in _run_group(study, group, gains):
-                rows[i] = row
-            done += len(group)
-            if progress is not None:
-                progress(done / len(tasks))
-        return tuple(rows)
-    order = sorted(groups, key=lambda g: -_expected_cost(g))
-    ctx = multiprocessing.get_context("fork")
-    with ctx.Pool(min(processes, len(groups)), initializer=_worker_init, initargs=(study, gains)) as pool:
-        for group_rows in pool.imap_unordered(_worker_run, order):
-            for i, row in group_rows:
-                rows[i] = row
-            done += len(group_rows)
-            if progress is not None:
-                progress(done / len(tasks))
-        # let the workers finish on their own (the with block's exit would terminate them)
-        pool.close()
-        pool.join()
-    return tuple(rows)
-
-
-def _drive_loop_radius(study, opts, gains, cache: dict) -> float:
-    """Spectral radius of the nominal drive loop at the hold pose (the end of ``opts``' run) for its
-    design, delay and velocity source."""
-    key = (opts.method, opts.Ts_s, opts.prewarp_rad_s, opts.derivative_filter_tau_s, opts.delay_samples,
-           opts.velocity, opts.duration_s)
-    if key not in cache:
-        from ..design.drive_loop import analyze_drive_loop
-        a = analyze_drive_loop(opts.controller(gains), study.plant(), hold_pose(study, opts.duration_s),
-                               delay_samples=opts.delay_samples, velocity=opts.velocity)
-        cache[key] = float(a.max_pole_magnitude)
-    return cache[key]
 
 
 # ----------------------------------------------------------------------------- the full table
@@ -443,18 +222,12 @@ def sensitivity_table(study, *, duration: float | None = None, long_duration: fl
     -------
     SensitivityTable
     """
-    base = study.simulation_options()
-    duration = base.duration_s if duration is None else float(duration)
-    long_duration = float(long_duration)
-    if not long_duration > duration:
-        raise ValueError(f"long_duration must be > the paper's horizon {duration:g} s, got {long_duration:g} s")
-    perturbations = default_perturbations(study.n) if perturbations is None else tuple(perturbations)
-    designs = tuple(study.design_spec().methods) if designs is None else tuple(designs)
-    keys = [(p, m, d) for p in perturbations for m in designs for d in p.delays]
-    cases = [SensitivityCase(f"{p.label}; {m}; delay {d}; {T:g} s",
-                             {**p.changes, "method": m, "delay_samples": d, "duration_s": T})
-             for T in (duration, long_duration) for p, m, d in keys]
-    rows = sensitivity_runs(study, cases, gains=study.gains(), progress=progress, processes=processes)
+    return start_sensitivity_table(study, duration=duration, long_duration=long_duration,
+                                   perturbations=perturbations, designs=designs,
+                                   workers=_workers(processes)).result(progress)
+
+
+def _table(keys, perturbations, designs, duration, long_duration, rows) -> SensitivityTable:
     short, long = rows[:len(keys)], rows[len(keys):]
     cells = []
     for (p, m, d), s, lg in zip(keys, short, long):
@@ -469,6 +242,37 @@ def sensitivity_table(study, *, duration: float | None = None, long_duration: fl
             spectral_radius=lg.verdict.spectral_radius))
     table = SensitivityTable(tuple(cells), perturbations, designs, duration, long_duration)
     return dataclasses.replace(table, findings=tuple(sensitivity_findings(table)))
+
+
+def start_sensitivity_table(study, *, duration: float | None = None,
+                            long_duration: float = DEFAULT_LONG_DURATION_S, perturbations=None, designs=None,
+                            workers: int | None = None) -> Pending:
+    """Start :func:`sensitivity_table` and return at once.
+
+    ``workers``: forked worker processes (None, the default: one per core; 0: the runs are
+    made in this process when the table is asked for); the other arguments are
+    :func:`sensitivity_table`'s.
+
+    The table's runs go on in the worker processes while the caller does other work
+    (``dfl reproduce`` draws its figures); ``.result(progress)`` waits for them and gives
+    the :class:`SensitivityTable`. Every cell is a grid point of the sweep engine
+    (:func:`start_sensitivity_runs`).
+    """
+    from ..sweep.points import Pending
+
+    base = study.simulation_options()
+    duration = base.duration_s if duration is None else float(duration)
+    long_duration = float(long_duration)
+    if not long_duration > duration:
+        raise ValueError(f"long_duration must be > the paper's horizon {duration:g} s, got {long_duration:g} s")
+    perturbations = default_perturbations(study.n) if perturbations is None else tuple(perturbations)
+    designs = tuple(study.design_spec().methods) if designs is None else tuple(designs)
+    keys = [(p, m, d) for p in perturbations for m in designs for d in p.delays]
+    cases = [SensitivityCase(f"{p.label}; {m}; delay {d}; {T:g} s",
+                             {**p.changes, "method": m, "delay_samples": d, "duration_s": T})
+             for T in (duration, long_duration) for p, m, d in keys]
+    return Pending(start_sensitivity_runs(study, cases, workers=workers),
+                   functools.partial(_table, keys, perturbations, designs, duration, long_duration))
 
 
 def _mrad(x) -> str:
