@@ -48,7 +48,7 @@ from .loop_status import (
     STATUS_QD_BOUND,
     STATUS_STEP_UNDERFLOW,
 )
-from .plant_rhs import _rhs
+from .plant_rhs import _rhs, njit_borrowed
 
 _configure_numba_cache()   # before the @njit(cache=True) decorators below (compiled.py ran it too)
 
@@ -64,7 +64,7 @@ _EPS = np.finfo(np.float64).eps
 _KINK_MIN_FRACTION = 1e-6
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _rms_scaled(a, y, rtol, atol):
     s = 0.0
     for i in range(a.shape[0]):
@@ -73,7 +73,7 @@ def _rms_scaled(a, y, rtol, atol):
     return np.sqrt(s / a.shape[0])
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _initial_step(t0, interval, dyn, law, it):
     """Hairer's starting step (scipy.integrate._ivp.common.select_initial_step, order 7) from ``(t0, it.x)``."""
     x = it.x
@@ -107,7 +107,7 @@ def _initial_step(t0, interval, dyn, law, it):
 
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _check_state(x, qb, qdb, info):
     """Divergence checks; sets info[0] (status) and info[1] (0-based joint)."""
     n = x.shape[0] // 2
@@ -144,7 +144,7 @@ def _rejected_factor(err):
     return max(_MIN_FACTOR, factor)
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _kink_landing(P, x, f, h, h_min):
     """The step ``h`` from ``(x, f)``, cut short to end where a joint velocity reaches zero.
 
@@ -180,7 +180,7 @@ def _kink_landing(P, x, f, h, h_min):
     return out
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _dense_prepare(t, h, dyn, law, IF, it, F, tab):
     """Interpolation coefficients of the step just accepted from ``(t, it.x)`` of size ``h``.
 
@@ -268,7 +268,7 @@ def _dense_prepare(t, h, dyn, law, IF, it, F, tab):
     return ok
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _dense_state(theta, h, dyn, IF, it, F, tab, y):
     """``y`` (2n,) <- the state at ``t + theta h`` (``0 < theta <= 1``) of the step that
     :func:`_dense_prepare` prepared (scipy's ``Dop853DenseOutput``; the exponential variant
@@ -290,7 +290,7 @@ def _dense_state(theta, h, dyn, IF, it, F, tab, y):
             y[i] = vt[i]
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _integrate(t0, span, restart, dyn, law, IF, it):
     """Advance ``it.x`` from t0 to t0 + span (``it.f`` = f(t0, x) on entry, f at the end on exit). Returns status.
 
@@ -299,7 +299,7 @@ def _integrate(t0, span, restart, dyn, law, IF, it):
     return _advance(t0, span, restart, dyn, law, IF, it, None)
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _advance(t0, span, restart, dyn, law, IF, it, dense):
     """Advance ``it.x`` from t0 to t0 + span (``it.f`` = f(t0, x) on entry, f at the end on exit). Returns status.
 

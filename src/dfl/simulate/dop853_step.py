@@ -40,14 +40,14 @@ from .bundles import (
     WORK_V_START,
     WORK_X_NEW,
 )
-from .plant_rhs import _rhs
+from .plant_rhs import _rhs, njit_allocating, njit_borrowed
 
 _configure_numba_cache()   # before the @njit(cache=True) decorators below (compiled.py ran it too)
 
 __all__: list[str] = []
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _phis(lam, tau):
     """``(exp(x), (exp(x) - 1)/lam, (exp(x) - 1 - x)/lam^2)`` with ``x = lam tau``.
 
@@ -75,7 +75,7 @@ def _phi_row(lam, tau, tb):
         tb[3, i] = 1.0 / e
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _phi_table(lam, h, tab):
     """``tab[s] = (exp(lam tau), psi1, psi2, exp(-lam tau))`` at the 12 stage nodes ``tau = c_s h``
     and (``s = 12``) at ``tau = h``; shape (13, 4, n)."""
@@ -144,7 +144,7 @@ def _stage_input(a_row, rows, K, v, h, y):
         y[i] = v[i] + h * y[i]
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _dop853_step(t, h, dyn, law, IF, it):
     """One DOP853 step of size h from ``(t, x)`` with derivative ``f = f(t, x)`` (``it.x``, ``it.f``).
 
@@ -301,7 +301,7 @@ def _dop853_step(t, h, dyn, law, IF, it):
     return abs(h) * err5 / np.sqrt(denom * n2), ok
 
 
-@numba.njit(cache=True)
+@njit_allocating
 def _damping_modes(Lc, Dm, IF):
     """Modal decomposition of the velocity damping ``B = -D^-1 Dm`` into ``IF.lam``, ``IF.modes``
     (``Tm``) and ``IF.modes_inverse`` (``Tinv``) of an :class:`ExponentialIntegrator`.

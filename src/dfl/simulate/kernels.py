@@ -1,8 +1,10 @@
 """numba hot loops of the simulator: the digital and the continuous computed-torque loops.
 
 Everything in the simulation kernels is ``@numba.njit(cache=True)`` and allocation-free
-inside the loops; :mod:`dfl.simulate.engine` builds the arrays once and calls
-:func:`digital_run` / :func:`continuous_run` (in chunks when a progress callback is given).
+inside the loops, and every kernel that allocates nothing is compiled without numba's
+reference counting (:data:`~dfl.simulate.plant_rhs.njit_borrowed`);
+:mod:`dfl.simulate.engine` builds the arrays once and calls :func:`digital_run` /
+:func:`continuous_run` (in chunks when a progress callback is given).
 This module holds the loops (:func:`digital_run` with the controller's sample
 :func:`_controller_sample`, :func:`continuous_run`, :func:`integrate_held`) and is the
 facade of the kernels: every name of the modules below is importable from here.
@@ -129,6 +131,8 @@ from .plant_rhs import (  # noqa: F401
     _plant_inertia_factor,
     _rhs,
     _traj_eval,
+    njit_allocating,
+    njit_borrowed,
     plant_acceleration,
 )
 
@@ -153,7 +157,7 @@ __all__ = [
 IF_REFRESH_RAD = 0.1
 
 
-@numba.njit(cache=True)
+@njit_allocating
 def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
     """Run controller samples ``k0 <= k < k1`` of a digital computed-torque loop.
 
@@ -197,7 +201,19 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
     ``Scratch.inertia``), and, when ``loop.reuse_plant_factor`` is True (controller model
     identical to the plant, exact position and sampled velocity), the controller's
     ``D(q_k)`` and ``c + g`` (then equal to the plant's).
+
+    This function allocates the dense output's scratch; the samples run in
+    :func:`_digital_samples`, compiled without reference counting (:data:`njit_borrowed`).
     """
+    n = loop.q_desired.shape[1]
+    # scratch of the dense output: its polynomial and the phi functions at its nodes
+    return _digital_samples(k0, k1, loop, ctrl, dyn, it, IF, rec, out, np.zeros((7, 2 * n)), np.zeros((4, 4, n)))
+
+
+@njit_borrowed
+def _digital_samples(k0, k1, loop, ctrl, dyn, it, IF, rec, out, F_dense, phi_dense):
+    """The samples ``k0 <= k < k1`` of :func:`digital_run` (same arguments), with the dense
+    output's scratch ``F_dense`` (7, 2n) and ``phi_dense`` (4, 4, n)."""
     q_des = loop.q_desired
     Ts = loop.Ts
     t_end = loop.t_end
@@ -216,9 +232,6 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
     q = S.q
     qd = S.qd
     Vold = S.V_previous
-    # scratch of the dense output: its polynomial and the phi functions at its nodes
-    F_dense = np.zeros((7, 2 * n))
-    phi_dense = np.zeros((4, 4, n))
     for k in range(k0, k1):
         tk = k * Ts
         # exactly Ts for every full interval, the last one too when t_end is a sample instant
@@ -291,7 +304,7 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
     return STATUS_OK
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _controller_sample(k, x, loop, ctrl, S, rec, Vh):
     """Sample ``k`` of the digital controller: measure ``x``, run ``D(z)`` and the inner loop,
     saturate, push the command through the delay line; ``Vh`` (n,) <- the applied voltage.
@@ -439,7 +452,7 @@ def _record_output(out, o, t, x, f, V, k):
 
 
 # --------------------------------------------------------------------------- continuous loop
-@numba.njit(cache=True)
+@njit_borrowed
 def continuous_run(i0, i1, law, dyn, it, out):
     """Integrate the continuous computed-torque loop through output points ``i0 <= i < i1``.
 
@@ -488,7 +501,7 @@ def continuous_run(i0, i1, law, dyn, it, out):
 
 
 # --------------------------------------------------------------------------- held-voltage utility
-@numba.njit(cache=True)
+@njit_borrowed
 def integrate_held(t0, t1, dyn, it, IF):
     """Integrate the plant with the constant voltages ``dyn.V`` from t0 to t1 (``it.x`` updated in place).
 

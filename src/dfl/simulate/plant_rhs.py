@@ -23,6 +23,8 @@ import drops this module's numba cache when a file it inlines changed.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numba
 import numpy as np
 
@@ -42,6 +44,26 @@ _configure_numba_cache()   # before the @njit(cache=True) decorators below (comp
 __all__ = ["plant_acceleration"]
 
 
+def _runtime(on: bool) -> dict[str, Any]:
+    """numba's option for the runtime of a kernel (``_nrt``: private, not in numba's type stubs)."""
+    return {"_nrt": on}
+
+
+#: ``@njit_borrowed``: ``numba.njit(cache=True)`` without the numba runtime's reference counting
+#: (numba's ``_nrt=False`` option), for the kernels that only borrow the arrays they are given.
+#: None of them allocates an array or returns one (numba refuses to compile either without the
+#: runtime), so the caller's references keep every array alive. With the runtime, numba emits an
+#: atomic increment and decrement for most arrays taken out of a bundle (23 pairs in one
+#: :func:`_rhs`): ~0.2 us of its ~0.95 us. numba compiles a callee that does not set the option
+#: with its caller's: the rigid-body kernels called from here too (none allocates).
+njit_borrowed = numba.njit(cache=True, **_runtime(False))
+
+#: ``@njit_allocating``: ``numba.njit(cache=True)`` with the runtime, set explicitly, for a kernel
+#: that allocates and is called from an :data:`njit_borrowed` one (which would otherwise pass
+#: its setting on).
+njit_allocating = numba.njit(cache=True, **_runtime(True))
+
+
 @numba.njit(cache=True, inline="always")
 def _chain(A):
     """The chain of a plant or controller bundle as one :class:`~dfl.models.compiled.ChainArgs`.
@@ -54,7 +76,7 @@ def _chain(A):
                      A.inertia_com, A.gravity, A.work)
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _bias_and_inertia(A, q, qd, b, M):
     """``b <- c(q, qd) + g(q)`` and ``M <- M(q)`` (rigid arm) sharing one set of joint rotations.
 
@@ -81,7 +103,7 @@ def _inertia_from_rotations(A, M):
     _crba_core(A.parent, A.placement_translation, A.axis, A.mass, A.com, A.inertia_com, A.work, M, 0)
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _chol_apply(L, b):
     """Solve ``L L^T y = b`` in place with the factor in L's lower triangle (from _plant_factor)."""
     n = b.shape[0]
@@ -138,7 +160,7 @@ def plant_acceleration(P, q, qd, V, out):
                      P.reflected_inertia, qd, out, out)
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _plant_factor(P, q, qd, M, b, ddiag):
     """``D(q) = M(q) + diag(Jr)`` at ``(q, qd)`` by CRBA, factored in place; returns False if not PD.
 
@@ -150,7 +172,7 @@ def _plant_factor(P, q, qd, M, b, ddiag):
     return _factor_inertia(P.reflected_inertia, M, ddiag)
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _plant_inertia_factor(P, q, M, ddiag):
     """:func:`_plant_factor` without ``c + g`` (its RNEA): ``M``, ``ddiag`` as there, the same bits.
 
@@ -187,7 +209,7 @@ def _factor_inertia(Jr, M, ddiag):
     return True
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _model_torque(C, q, qd, v, M, b, out):
     """Controller's ``u = (M(q) + diag(Jr)) v + c + g + Dm qd`` [N m] into out.
 
@@ -204,7 +226,7 @@ def _model_torque(C, q, qd, v, M, b, out):
         out[i] = s
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _traj_eval(T, t, q, qd, qdd):
     """Desired position/velocity/acceleration at time t of a :class:`TrajectorySpec`."""
     n = q.shape[0]
@@ -264,7 +286,7 @@ def _traj_eval(T, t, q, qd, qdd):
             qdd[j] = add
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _continuous_law(t, q, qd, law, S, V, Vc):
     """Continuous computed-torque law (a :class:`ContinuousLaw`): V (applied) and Vc (unclipped) at (t, q, qd)."""
     n = q.shape[0]
@@ -292,7 +314,7 @@ def _continuous_law(t, q, qd, law, S, V, Vc):
         V[i] = vc
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _rhs(t, x, dyn, law, out):
     """dx/dt into out; returns False if D(q) is not positive definite.
 
