@@ -1,0 +1,69 @@
+"""The digital loop's step control at a restart, and the kernels compiled without numba's
+reference counting (``dfl.simulate.plant_rhs.njit_borrowed``): every allocation is freed."""
+
+import pytest
+
+from dfl.design.discretize import discretize_pd
+from dfl.simulate import simulate_digital
+
+
+@pytest.fixture(scope="module")
+def backward(gains):
+    return discretize_pd(gains, 0.01, "backward")
+
+
+def test_a_run_started_at_rest_takes_one_step_per_interval_after_the_first(puma, gains, backward, paper_traj):
+    # exact model at rest: f(x0) = 0, Hairer's start is 1e-6 s and the first interval needs
+    # 5 steps growing x10 each; its first step's proposal is only a lower bound, so the
+    # second interval starts from the interval's last proposal and spans it in one step
+    # (before, the restart step grew x10 per sample: 5 + 5 + 4 + 3 + 2 steps for 5 samples)
+    one = simulate_digital(puma, backward, gains, paper_traj, 0.01)
+    ten = simulate_digital(puma, backward, gains, paper_traj, 0.1)
+    assert one.metadata["n_steps"] == 5
+    assert ten.metadata["n_steps"] - one.metadata["n_steps"] == 9
+    assert ten.metadata["n_rejected_steps"] == 0
+
+
+_COUNT_ALLOCATIONS = """
+import json
+import dfl
+from numba.core.runtime import rtsys
+from dfl.design.discretize import discretize_pd
+from dfl.design.gains import lqr_gains
+from dfl.simulate import mismatched_plant, paper_trajectory, simulate_continuous, simulate_digital
+
+p = dfl.puma560()
+K = lqr_gains(1e6, 1.0, 6)
+D = discretize_pd(K, 0.01, "backward")
+tr = paper_trajectory(6)
+mm = mismatched_plant(p, mass_scale=1.1, payload_kg=2.0, motor_scale={"km": 0.95})
+runs = [
+    lambda: simulate_digital(p, D, K, tr, 0.3, output="dense"),
+    lambda: simulate_digital(mm, D, K, tr, 0.3, controller_plant=p, delay_samples=1),
+    lambda: simulate_continuous(p, K, tr, 0.05),
+]
+for run in runs:
+    run()                     # compiled or loaded before counting
+before = rtsys.get_allocation_stats()
+for run in runs:
+    run()
+after = rtsys.get_allocation_stats()
+print(json.dumps({k: getattr(after, k) - getattr(before, k) for k in ("alloc", "free", "mi_alloc", "mi_free")}))
+"""
+
+
+def test_the_loops_free_every_allocation_they_make():
+    # numba counts its runtime's allocations only when NUMBA_NRT_STATS is set at start-up
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, NUMBA_NRT_STATS="1")
+    done = subprocess.run([sys.executable, "-c", _COUNT_ALLOCATIONS], env=env, check=True, capture_output=True,
+                          text=True, timeout=900)
+    counts = json.loads(done.stdout.strip().splitlines()[-1])
+    # digital_run's dense scratch (2 arrays) per digital run at least: the counters see this code
+    assert counts["alloc"] >= 4
+    assert counts["free"] == counts["alloc"]
+    assert counts["mi_free"] == counts["mi_alloc"]
