@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["default_cache_dir", "configure", "drop_stale_cache"]
+__all__ = ["default_cache_dir", "configure", "drop_stale_cache", "njit_borrowed", "njit_allocating"]
 
 
 def default_cache_dir() -> Path:
@@ -46,6 +46,36 @@ def configure() -> str:
     if not config.CACHE_DIR:
         config.CACHE_DIR = str(default_cache_dir())
     return str(config.CACHE_DIR)
+
+
+def njit_borrowed(func):
+    """``numba.njit(cache=True)`` without the numba runtime's reference counting, for a kernel
+    that only borrows the arrays it is given.
+
+    numba's private ``_nrt=False`` option. With the runtime, numba emits an atomic increment
+    and decrement for most arrays a kernel takes out of a tuple or slices (23 pairs in one
+    :func:`dfl.simulate.plant_rhs._rhs`: ~0.2 us of its ~0.95 us). Without it numba refuses to
+    compile an allocation or the return of an array the kernel was not given, so such a kernel
+    cannot own an array, and the caller's references keep every array it sees alive. A callee
+    that does not set the option is compiled with its caller's (numba inherits it); one that
+    allocates must use :func:`njit_allocating`. numba's cache index does not record the option:
+    a change here needs no cache drop (both settings compute the same numbers).
+    """
+    return _njit(func, False)
+
+
+def njit_allocating(func):
+    """``numba.njit(cache=True)`` with the runtime set explicitly: for a kernel that allocates
+    and is called from an :func:`njit_borrowed` one (which would otherwise pass its setting on)."""
+    return _njit(func, True)
+
+
+def _njit(func, runtime: bool):
+    import numba
+
+    configure()
+    options: dict[str, Any] = {"cache": True, "_nrt": runtime}   # ``_nrt``: private, not in numba's stubs
+    return numba.njit(**options)(func)
 
 
 def drop_stale_cache(dispatcher, stem: str, sources) -> None:

@@ -1,5 +1,5 @@
 """The digital loop's step control at a restart, and the kernels compiled without numba's
-reference counting (``dfl.simulate.plant_rhs.njit_borrowed``): every allocation is freed."""
+reference counting (``dfl._numba_cache.njit_borrowed``): every allocation is freed."""
 
 import pytest
 

@@ -27,6 +27,7 @@ import numba
 import numpy as np
 
 from .._numba_cache import configure as _configure_numba_cache
+from .._numba_cache import njit_borrowed
 from ._dop853_tableau import _A_EXTRA, _B, _C_EXTRA, _D, _NST
 from .bundles import (
     WORK_ERROR_3,
@@ -48,7 +49,7 @@ from .loop_status import (
     STATUS_QD_BOUND,
     STATUS_STEP_UNDERFLOW,
 )
-from .plant_rhs import _rhs, njit_borrowed
+from .plant_rhs import _rhs
 
 _configure_numba_cache()   # before the @njit(cache=True) decorators below (compiled.py ran it too)
 

@@ -29,6 +29,7 @@ import numba
 import numpy as np
 
 from .._numba_cache import configure as _configure_numba_cache
+from .._numba_cache import njit_allocating, njit_borrowed
 from ._dop853_tableau import _A, _B, _C, _E3, _E5, _NST
 from .bundles import (
     WORK_ERROR_3,
@@ -40,7 +41,7 @@ from .bundles import (
     WORK_V_START,
     WORK_X_NEW,
 )
-from .plant_rhs import _rhs, njit_allocating, njit_borrowed
+from .plant_rhs import _rhs
 
 _configure_numba_cache()   # before the @njit(cache=True) decorators below (compiled.py ran it too)
 

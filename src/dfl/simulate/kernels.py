@@ -2,7 +2,7 @@
 
 Everything in the simulation kernels is ``@numba.njit(cache=True)`` and allocation-free
 inside the loops, and every kernel that allocates nothing is compiled without numba's
-reference counting (:data:`~dfl.simulate.plant_rhs.njit_borrowed`);
+reference counting (:func:`~dfl._numba_cache.njit_borrowed`);
 :mod:`dfl.simulate.engine` builds the arrays once and calls :func:`digital_run` /
 :func:`continuous_run` (in chunks when a progress callback is given).
 This module holds the loops (:func:`digital_run` with the controller's sample
@@ -56,6 +56,7 @@ import numba
 import numpy as np
 
 from .._numba_cache import configure as _configure_numba_cache
+from .._numba_cache import njit_allocating, njit_borrowed
 
 # The kernels' names that lived here before the split, still importable from this module.
 from ..models.compiled import (  # noqa: F401
@@ -131,8 +132,6 @@ from .plant_rhs import (  # noqa: F401
     _plant_inertia_factor,
     _rhs,
     _traj_eval,
-    njit_allocating,
-    njit_borrowed,
     plant_acceleration,
 )
 
@@ -203,7 +202,8 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
     ``D(q_k)`` and ``c + g`` (then equal to the plant's).
 
     This function allocates the dense output's scratch; the samples run in
-    :func:`_digital_samples`, compiled without reference counting (:data:`njit_borrowed`).
+    :func:`_digital_samples`, compiled without reference counting
+    (:func:`~dfl._numba_cache.njit_borrowed`).
     """
     n = loop.q_desired.shape[1]
     # scratch of the dense output: its polynomial and the phi functions at its nodes

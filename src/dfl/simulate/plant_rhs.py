@@ -23,12 +23,11 @@ import drops this module's numba cache when a file it inlines changed.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numba
 import numpy as np
 
 from .._numba_cache import configure as _configure_numba_cache
+from .._numba_cache import njit_borrowed
 from ..models.compiled import (
     ChainArgs,
     _aba_core,
@@ -42,26 +41,6 @@ from ..models.compiled import (
 _configure_numba_cache()   # before the @njit(cache=True) decorators below (compiled.py ran it too)
 
 __all__ = ["plant_acceleration"]
-
-
-def _runtime(on: bool) -> dict[str, Any]:
-    """numba's option for the runtime of a kernel (``_nrt``: private, not in numba's type stubs)."""
-    return {"_nrt": on}
-
-
-#: ``@njit_borrowed``: ``numba.njit(cache=True)`` without the numba runtime's reference counting
-#: (numba's ``_nrt=False`` option), for the kernels that only borrow the arrays they are given.
-#: None of them allocates an array or returns one (numba refuses to compile either without the
-#: runtime), so the caller's references keep every array alive. With the runtime, numba emits an
-#: atomic increment and decrement for most arrays taken out of a bundle (23 pairs in one
-#: :func:`_rhs`): ~0.2 us of its ~0.95 us. numba compiles a callee that does not set the option
-#: with its caller's: the rigid-body kernels called from here too (none allocates).
-njit_borrowed = numba.njit(cache=True, **_runtime(False))
-
-#: ``@njit_allocating``: ``numba.njit(cache=True)`` with the runtime, set explicitly, for a kernel
-#: that allocates and is called from an :data:`njit_borrowed` one (which would otherwise pass
-#: its setting on).
-njit_allocating = numba.njit(cache=True, **_runtime(True))
 
 
 @numba.njit(cache=True, inline="always")

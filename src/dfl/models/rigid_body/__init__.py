@@ -10,6 +10,9 @@
 Import them from :mod:`dfl.models.compiled` (the model, :class:`~dfl.models.compiled.ChainParameters`,
 and the documentation of the calls are there).
 
+The cores (joint rotations, RNEA, CRBA, ABA) allocate nothing and are compiled without
+numba's reference counting (:func:`dfl._numba_cache.njit_borrowed`), whoever calls them first.
+
 numba checks a cached function against its own source file only, and these modules call
 (and inline) each other's code: :func:`_drop_stale_cache` deletes the cache of every module
 that calls into another one when any file of :data:`SOURCES` changed

@@ -7,8 +7,7 @@ joint rotations in workspace columns ``0:9``; its own columns are laid out below
 
 from __future__ import annotations
 
-import numba
-
+from ..._numba_cache import njit_borrowed
 from .workspace import _force_to_parent
 
 __all__: list[str] = []
@@ -31,7 +30,7 @@ _A_A = 56
 _A_END = 62
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _rot_sym(r00, r01, r02, r10, r11, r12, r20, r21, r22, s00, s01, s02, s11, s12, s22):
     """R S R^T for a symmetric S given by its upper triangle; returns the upper triangle."""
     m00 = r00 * s00 + r01 * s01 + r02 * s02
@@ -51,7 +50,7 @@ def _rot_sym(r00, r01, r02, r10, r11, r12, r20, r21, r22, s00, s01, s02, s11, s1
             m20 * r20 + m21 * r21 + m22 * r22)
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _aba_core(parent, placement_translation, mass, com, inertia_com, gravity,
               work, armature, qd, tau, out):
     """Articulated-Body Algorithm; out <- (M + diag(armature))^-1 (tau - C qd - g).

@@ -8,14 +8,13 @@ that are neither ancestor nor descendant of each other.
 
 from __future__ import annotations
 
-import numba
-
+from ..._numba_cache import njit_borrowed
 from .workspace import _W_H, _W_IC, _W_M, _force_to_parent
 
 __all__: list[str] = []
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _crba_core(parent, placement_translation, axis, mass, com, inertia_com, work, M, m_off):
     """CRBA; writes the full symmetric M into M[:, m_off:m_off+n].
 
@@ -104,7 +103,7 @@ def _crba_core(parent, placement_translation, axis, mass, com, inertia_com, work
             work[p, _W_M] += m
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _is_serial(parent):
     for i in range(parent.shape[0]):
         if parent[i] != i - 1:
@@ -112,7 +111,7 @@ def _is_serial(parent):
     return True
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _zero_unrelated(parent, M, m_off):
     """Zero M entries of joint pairs that are not ancestor/descendant (trees only)."""
     n = parent.shape[0]

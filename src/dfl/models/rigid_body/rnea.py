@@ -8,14 +8,13 @@ acceleration terms off for the bias and gravity kernels. Workspace columns: see
 
 from __future__ import annotations
 
-import numba
-
+from ..._numba_cache import njit_borrowed
 from .workspace import _W_ACC, _W_F, _W_N, _W_OM, _W_OMD, _force_to_parent
 
 __all__: list[str] = []
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _rnea_core(parent, placement_translation, axis, mass, com, inertia_com, gravity,
                work, q, qd, qdd, use_qd, use_qdd, out):
     """RNEA in body frames, classical accelerations, base acceleration = -gravity.

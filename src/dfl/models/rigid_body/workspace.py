@@ -12,6 +12,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from ..._numba_cache import njit_borrowed
+
 __all__ = ["WORK_COLUMNS", "make_workspace"]
 
 #: Per-joint scratch columns used by the kernels (the ABA uses 62); the workspace
@@ -49,7 +51,7 @@ _W_H = 18
 _W_M = 21
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _joint_rotations(placement_rotation, axis, q, work):
     """work[i, 0:9] <- placement_rotation[i] @ exp(axis_i q_i) for all joints."""
     n = q.shape[0]
