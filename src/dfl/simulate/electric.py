@@ -50,6 +50,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from .._numba_cache import njit_borrowed
 from ..models.compiled import _aba_core, _joint_rotations
 from ._dop853_tableau import _A, _B, _C, _E3, _E5, _NST
 from .bundles import (
@@ -110,7 +111,7 @@ def electric_dynamics(plant, electric: ElectricBundle, V, exact_transient: bool 
     return ElectricDynamics(plant, electric, V, scratch(n), electric_scratch(n), bool(exact_transient))
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def rhs_electric(x, dyn, out):
     """``dx/dt`` of ``x = (q, qd, i)`` under the voltages ``dyn.V`` into ``out`` (3n,).
 
@@ -167,14 +168,14 @@ def rhs_electric(x, dyn, out):
                      P.reflected_inertia, qdv, tau, acc)
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _transient(a, lam, t, tr):
     """``tr <- a exp(lam t)`` (the exactly integrated part of the currents)."""
     for j in range(a.shape[0]):
         tr[j] = a[j] * np.exp(lam[j] * t) if a[j] != 0.0 else 0.0
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _rhs(t, x, dyn, law, out):
     """``dx/dt`` at time ``t``: :func:`rhs_electric`, with the continuous computed-torque law
     (a :class:`~dfl.simulate.bundles.ContinuousLaw`) setting ``dyn.V`` and
@@ -191,7 +192,7 @@ def _rhs(t, x, dyn, law, out):
     return rhs_electric(x, dyn, out)
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _step(t, tloc, h, dyn, law, it):
     """One DOP853 step of size h from ``(it.x, it.f)``; returns the error norm and whether ``D(q)`` stayed PD.
 
@@ -272,7 +273,7 @@ def _step(t, tloc, h, dyn, law, it):
     return abs(h) * err5 / np.sqrt((err5 + 0.01 * err3) * n3), ok
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _advance(t0, span, restart, dyn, law, it):
     """Advance ``it.x`` (derivative ``it.f``) from ``t0`` to ``t0 + span`` (> 0) by steps of :func:`_step`.
 
@@ -362,7 +363,7 @@ def _advance(t0, span, restart, dyn, law, it):
     return STATUS_OK
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def integrate_held_electric(t0, span, dyn, it):
     """Advance ``it.x = (q, qd, i)`` (3n,) from ``t0`` to ``t0 + span`` with the held voltages ``dyn.V``.
 
@@ -441,7 +442,7 @@ def _record_currents(currents, o, x, dyn):
         currents[o, i] = x[2 * n + i] if E.inductance[i] > 0.0 else (V[i] - E.back_emf[i] * x[n + i]) / E.resistance[i]
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def digital_run_electric(loop, ctrl, dyn, it, rec, out, currents):
     """The digital computed-torque loop of :func:`dfl.simulate.kernels.digital_run` on the plant with currents.
 
@@ -493,7 +494,7 @@ def digital_run_electric(loop, ctrl, dyn, it, rec, out, currents):
     return STATUS_OK
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def continuous_run_electric(law, dyn, it, out, currents):
     """The continuous computed-torque loop on the plant with currents, ``it.x = (q, qd, i)`` (3n,).
 
