@@ -27,6 +27,7 @@ import numba
 import numpy as np
 
 from .._numba_cache import configure as _configure_numba_cache
+from .._numba_cache import njit_borrowed
 from ._dop853_tableau import _A_EXTRA, _B, _C_EXTRA, _D, _NST
 from .bundles import (
     WORK_ERROR_3,
@@ -64,7 +65,7 @@ _EPS = np.finfo(np.float64).eps
 _KINK_MIN_FRACTION = 1e-6
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _rms_scaled(a, y, rtol, atol):
     s = 0.0
     for i in range(a.shape[0]):
@@ -73,7 +74,7 @@ def _rms_scaled(a, y, rtol, atol):
     return np.sqrt(s / a.shape[0])
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _initial_step(t0, interval, dyn, law, it):
     """Hairer's starting step (scipy.integrate._ivp.common.select_initial_step, order 7) from ``(t0, it.x)``."""
     x = it.x
@@ -107,7 +108,7 @@ def _initial_step(t0, interval, dyn, law, it):
 
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _check_state(x, qb, qdb, info):
     """Divergence checks; sets info[0] (status) and info[1] (0-based joint)."""
     n = x.shape[0] // 2
@@ -144,7 +145,7 @@ def _rejected_factor(err):
     return max(_MIN_FACTOR, factor)
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _kink_landing(P, x, f, h, h_min):
     """The step ``h`` from ``(x, f)``, cut short to end where a joint velocity reaches zero.
 
@@ -180,7 +181,7 @@ def _kink_landing(P, x, f, h, h_min):
     return out
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _dense_prepare(t, h, dyn, law, IF, it, F, tab):
     """Interpolation coefficients of the step just accepted from ``(t, it.x)`` of size ``h``.
 
@@ -268,7 +269,7 @@ def _dense_prepare(t, h, dyn, law, IF, it, F, tab):
     return ok
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _dense_state(theta, h, dyn, IF, it, F, tab, y):
     """``y`` (2n,) <- the state at ``t + theta h`` (``0 < theta <= 1``) of the step that
     :func:`_dense_prepare` prepared (scipy's ``Dop853DenseOutput``; the exponential variant
@@ -290,7 +291,7 @@ def _dense_state(theta, h, dyn, IF, it, F, tab, y):
             y[i] = vt[i]
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _integrate(t0, span, restart, dyn, law, IF, it):
     """Advance ``it.x`` from t0 to t0 + span (``it.f`` = f(t0, x) on entry, f at the end on exit). Returns status.
 
@@ -299,7 +300,7 @@ def _integrate(t0, span, restart, dyn, law, IF, it):
     return _advance(t0, span, restart, dyn, law, IF, it, None)
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _advance(t0, span, restart, dyn, law, IF, it, dense):
     """Advance ``it.x`` from t0 to t0 + span (``it.f`` = f(t0, x) on entry, f at the end on exit). Returns status.
 
@@ -316,7 +317,12 @@ def _advance(t0, span, restart, dyn, law, IF, it, dense):
     the (usually longer) step that ended it; this avoids most step rejections. When that
     proposal is at least ``_SAFETY * span`` (the controller predicts a scaled error <= 1
     for the whole interval), the whole interval is tried in one step: on the PUMA 560 at
-    Ts = 0.01 s this takes one step per interval instead of 1.23 on average. A step that
+    Ts = 0.01 s this takes one step per interval instead of 1.23 on average. When that
+    first step grew by the full factor (``_MAX_FACTOR``: its error was negligible, e.g.
+    Hairer's tiny start from rest), its proposal says only that a longer step fits, and
+    the interval's last proposal is kept for the restart if that is larger: otherwise the
+    restart step would grow by at most x10 per sample, and a run started at rest would
+    take ~15 steps instead of 5 for its first four samples. A step that
     would cross a Coulomb friction kink is cut to end on it (:func:`_kink_landing`); a
     step cut short, there or at the end of the interval, keeps the previous proposal if
     that is larger.
@@ -352,6 +358,7 @@ def _advance(t0, span, restart, dyn, law, IF, it, dense):
     min_step = 10.0 * _EPS * max(abs(t0), abs(t0 + span))
     steps = 0
     j_out = 1
+    first_grew_full = False
     while tau < span:
         remaining = span - tau
         clipped = h >= remaining
@@ -375,7 +382,8 @@ def _advance(t0, span, restart, dyn, law, IF, it, dense):
                 finfo[0] = t0 + tau
                 return STATUS_NOT_PD
             if err < 1.0:
-                h_next = h_try * _accepted_factor(err, rejected)
+                factor = _accepted_factor(err, rejected)
+                h_next = h_try * factor
                 break
             h_try *= _rejected_factor(err)
             clipped = False
@@ -422,6 +430,7 @@ def _advance(t0, span, restart, dyn, law, IF, it, dense):
         if first:
             hstate[1] = h_next
             first = False
+            first_grew_full = factor == _MAX_FACTOR
         # a step cut short (to land on t1 or on a friction kink) keeps the previous proposal if that is larger
         h = max(h_next, h) if (clipped or cut) else h_next
         if steps > _MAX_STEPS_PER_INTERVAL:
@@ -430,5 +439,7 @@ def _advance(t0, span, restart, dyn, law, IF, it, dense):
             finfo[0] = t0 + tau
             return STATUS_MAX_STEPS
     hstate[0] = h
+    if first_grew_full and h > hstate[1]:
+        hstate[1] = h
     return STATUS_OK
 

@@ -29,6 +29,7 @@ import numba
 import numpy as np
 
 from .._numba_cache import configure as _configure_numba_cache
+from .._numba_cache import njit_allocating, njit_borrowed
 from ._dop853_tableau import _A, _B, _C, _E3, _E5, _NST
 from .bundles import (
     WORK_ERROR_3,
@@ -47,7 +48,7 @@ _configure_numba_cache()   # before the @njit(cache=True) decorators below (comp
 __all__: list[str] = []
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _phis(lam, tau):
     """``(exp(x), (exp(x) - 1)/lam, (exp(x) - 1 - x)/lam^2)`` with ``x = lam tau``.
 
@@ -75,7 +76,7 @@ def _phi_row(lam, tau, tb):
         tb[3, i] = 1.0 / e
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _phi_table(lam, h, tab):
     """``tab[s] = (exp(lam tau), psi1, psi2, exp(-lam tau))`` at the 12 stage nodes ``tau = c_s h``
     and (``s = 12``) at ``tau = h``; shape (13, 4, n)."""
@@ -144,7 +145,7 @@ def _stage_input(a_row, rows, K, v, h, y):
         y[i] = v[i] + h * y[i]
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _dop853_step(t, h, dyn, law, IF, it):
     """One DOP853 step of size h from ``(t, x)`` with derivative ``f = f(t, x)`` (``it.x``, ``it.f``).
 
@@ -301,7 +302,7 @@ def _dop853_step(t, h, dyn, law, IF, it):
     return abs(h) * err5 / np.sqrt(denom * n2), ok
 
 
-@numba.njit(cache=True)
+@njit_allocating
 def _damping_modes(Lc, Dm, IF):
     """Modal decomposition of the velocity damping ``B = -D^-1 Dm`` into ``IF.lam``, ``IF.modes``
     (``Tm``) and ``IF.modes_inverse`` (``Tinv``) of an :class:`ExponentialIntegrator`.

@@ -27,6 +27,7 @@ import numba
 import numpy as np
 
 from .._numba_cache import configure as _configure_numba_cache
+from .._numba_cache import njit_borrowed
 from ..models.compiled import (
     ChainArgs,
     _aba_core,
@@ -54,7 +55,7 @@ def _chain(A):
                      A.inertia_com, A.gravity, A.work)
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _bias_and_inertia(A, q, qd, b, M):
     """``b <- c(q, qd) + g(q)`` and ``M <- M(q)`` (rigid arm) sharing one set of joint rotations.
 
@@ -81,7 +82,7 @@ def _inertia_from_rotations(A, M):
     _crba_core(A.parent, A.placement_translation, A.axis, A.mass, A.com, A.inertia_com, A.work, M, 0)
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _chol_apply(L, b):
     """Solve ``L L^T y = b`` in place with the factor in L's lower triangle (from _plant_factor)."""
     n = b.shape[0]
@@ -138,7 +139,7 @@ def plant_acceleration(P, q, qd, V, out):
                      P.reflected_inertia, qd, out, out)
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _plant_factor(P, q, qd, M, b, ddiag):
     """``D(q) = M(q) + diag(Jr)`` at ``(q, qd)`` by CRBA, factored in place; returns False if not PD.
 
@@ -150,7 +151,7 @@ def _plant_factor(P, q, qd, M, b, ddiag):
     return _factor_inertia(P.reflected_inertia, M, ddiag)
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _plant_inertia_factor(P, q, M, ddiag):
     """:func:`_plant_factor` without ``c + g`` (its RNEA): ``M``, ``ddiag`` as there, the same bits.
 
@@ -187,7 +188,7 @@ def _factor_inertia(Jr, M, ddiag):
     return True
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _model_torque(C, q, qd, v, M, b, out):
     """Controller's ``u = (M(q) + diag(Jr)) v + c + g + Dm qd`` [N m] into out.
 
@@ -204,7 +205,7 @@ def _model_torque(C, q, qd, v, M, b, out):
         out[i] = s
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _traj_eval(T, t, q, qd, qdd):
     """Desired position/velocity/acceleration at time t of a :class:`TrajectorySpec`."""
     n = q.shape[0]
@@ -264,7 +265,7 @@ def _traj_eval(T, t, q, qd, qdd):
             qdd[j] = add
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _continuous_law(t, q, qd, law, S, V, Vc):
     """Continuous computed-torque law (a :class:`ContinuousLaw`): V (applied) and Vc (unclipped) at (t, q, qd)."""
     n = q.shape[0]
@@ -292,7 +293,7 @@ def _continuous_law(t, q, qd, law, S, V, Vc):
         V[i] = vc
 
 
-@numba.njit(cache=True)
+@njit_borrowed
 def _rhs(t, x, dyn, law, out):
     """dx/dt into out; returns False if D(q) is not positive definite.
 
