@@ -30,7 +30,7 @@ def test_circle_angles_of_constants_and_of_a_linear_factor():
     # a constant has no roots; z + 1 has its root at z = -1 (angle pi), z - 0.5 none on the circle
     assert _circle_angles([0.0]).size == 0 and _circle_angles([3.0]).size == 0
     assert _circle_angles([3.0], shift=1.0).size == 0 and _circle_angles([0.0, 0.0], shift=1.0).size == 0
-    np.testing.assert_allclose(_circle_angles([1.0, 1.0]), [np.pi], rtol=0, atol=1e-12)  # rounded to 12 digits
+    np.testing.assert_array_equal(_circle_angles([1.0, 1.0]), [np.pi])  # np.roots gives -1 exactly: angle pi
     assert _circle_angles([1.0, -0.5]).size == 0
 
 
@@ -175,3 +175,115 @@ def test_filtered_tustin_margins_at_small_omega_ts_match_an_independent_root_fin
     k_ref, th_ref = min(gms, key=lambda kw: abs(np.log(kw[0])))
     assert m.gain_margin == pytest.approx(k_ref, rel=max(rel, 1e-11))
     assert m.phase_crossover_rad_s == pytest.approx(th_ref / Ts, rel=max(rel, 1e-11))
+
+
+# ------------------------------------------- crossovers against exact rational references
+def _autocorrelation(p):
+    p = [Fraction(float(x)) for x in p]
+    return [sum(p[j] * p[j + m] for j in range(len(p) - m)) for m in range(len(p))]
+
+
+def _exact_gain_crossover(num, den, lo, hi):
+    """The theta in (lo, hi) where |N| = |D| on the circle, for the float coefficients as given:
+    |P(e^{j theta})|^2 = r_0 + 2 sum_m r_m cos(m theta) (r: autocorrelation), a polynomial in
+    c = cos(theta) (Chebyshev recurrence) evaluated exactly in rationals and bisected in c."""
+    rn, rd = _autocorrelation(num), _autocorrelation(den)
+    rn += [Fraction(0)] * (len(rd) - len(rn))
+
+    def g(c):
+        t0, t1, s = Fraction(1), c, rn[0] - rd[0]
+        for m in range(1, len(rd)):
+            s += 2 * (rn[m] - rd[m]) * t1
+            t0, t1 = t1, 2 * c * t1 - t0
+        return s
+    a, b = Fraction(float(np.cos(hi))), Fraction(float(np.cos(lo)))
+    ga = g(a)
+    assert (ga > 0) != (g(b) > 0)
+    for _ in range(70):  # the bracket shrinks to 2^-70 < eps^3/2
+        c = (a + b) / 2
+        gc = g(c)
+        if (gc > 0) == (ga > 0):
+            a, ga = c, gc
+        else:
+            b = c
+    return float(np.arccos(float((a + b) / 2)))
+
+
+def _exact_loop(num, den, theta):
+    """L(z) at z = cos(theta) + j sin(theta) (the two floats), evaluated exactly in rationals."""
+    c, s = Fraction(float(np.cos(theta))), Fraction(float(np.sin(theta)))
+
+    def horner(p):
+        re, im = Fraction(0), Fraction(0)
+        for x in p:
+            re, im = re * c - im * s + Fraction(float(x)), re * s + im * c
+        return re, im
+    (nr, ni), (dr, di) = horner(num), horner(den)
+    d2 = dr * dr + di * di
+    return complex(float((nr * dr + ni * di) / d2), float((ni * dr - nr * di) / d2))
+
+
+@pytest.mark.parametrize("k, b", [(0.5, 0.5), (1.5, -0.5), (0.25, 0.75)])
+def test_a_gain_crossover_at_the_nyquist_frequency_is_reported_there(k, b):
+    # L = k/(z + b) with k = 1 - b: L(-1) = -1, |L| = 1 only at theta = pi (|L| is monotonic in
+    # cos theta): gain and phase crossover at pi/Ts, gain margin 1, phase and delay margin 0.
+    # np.roots puts the root exactly at z = -1, so the crossover is pi/Ts to the ulp; the phase
+    # margin is 180 + angle(L(exp(j pi))), whose imaginary part is k sin(pi)/|.|^2 ~ 1e-16: ~1e-14 deg
+    Ts = 0.01
+    m = discrete_margins([k], [1.0, b], Ts)
+    assert m.crossover_rad_s == pytest.approx(np.pi / Ts, rel=EPS, abs=0)
+    assert m.phase_crossover_rad_s == pytest.approx(np.pi / Ts, rel=EPS, abs=0)
+    assert m.gain_margin == pytest.approx(1.0, rel=4 * EPS, abs=0)
+    assert m.phase_margin_deg == pytest.approx(0.0, abs=1e-13)
+    assert m.delay_margin_s == pytest.approx(0.0, abs=1e-13 * Ts)
+
+
+@pytest.mark.parametrize("k", [1e-20, 1e-26, 1e-28])
+def test_a_crossover_of_a_double_integrator_at_theta_1e_13(k):
+    # L = k/(z - 1)^2: |L| = k/(2 sin(theta/2))^2 = 1 at theta_c = 2 asin(sqrt(k)/2) (1e-10 .. 1e-14
+    # rad), where L = -k/|.|^2 e^{-j theta_c}: phase margin -theta_c [deg] (180 + angle L is computed
+    # near 180, to ~ulp(360) = 6e-14 deg absolute). Found in w = z - 1 and polished on theta itself.
+    Ts = 0.01
+    m = discrete_margins([k], [1.0, -2.0, 1.0], Ts)
+    th = 2 * np.arcsin(np.sqrt(k) / 2)
+    assert m.crossover_rad_s == pytest.approx(th / Ts, rel=4 * EPS, abs=0)
+    assert m.phase_margin_deg == pytest.approx(-np.degrees(th), abs=2e-13)
+
+
+# a sixth-order loop whose poles crowd z = -1 (-0.99 .. -0.38): its gain crossover at 3.12 rad sits
+# among them, where np.roots of the crossover polynomial misses |L| = 1 by more than the 1e-6 the
+# crossover must meet until the secant polishes it from its own angle
+_CROWDED_NUM = [6.022189537826699e-06]
+_CROWDED_DEN = [1.0, 4.718475205122368, 9.15726238641859, 9.332844818193335, 5.249778548316124,
+                1.5373376995420687, 0.18162014373863225]
+
+
+def _horner_error(p, z):
+    """Running error bound of Horner's rule for p(z), |z| = 1, relative to |p(z)|:
+    4 eps sum_k |b_k| over the partial sums b_k (a complex multiply-add rounds by < 4 eps)."""
+    b, mu = 0j, 0.0
+    for a in p:
+        b = b * z + a
+        mu += abs(b)
+    return 4 * EPS * mu / abs(b)
+
+
+def test_a_gain_crossover_among_poles_crowding_z_minus_1_matches_the_exact_one():
+    num, den, Ts = _CROWDED_NUM, _CROWDED_DEN, 1.0
+    m = discrete_margins(num, den, Ts)
+    assert np.isfinite(m.crossover_rad_s)  # np.roots' root alone fails the |L| = 1 test
+    th = _exact_gain_crossover(num, den, 3.12, 3.125)
+    # the computed L = N/D is off by at most rel (running error bounds of N and D, 2e-9 here)
+    z = np.exp(1j * th)
+    rel = _horner_error(num, z) + _horner_error(den, z)
+    # the polished crossover is where the computed |N|^2 - |D|^2 vanishes: |L|^2 - 1 there is
+    # within 2 (2 rel) of 0 (|N| = |D|), i.e. within 4 rel / (d|L|^2/dtheta) of theta (exact slopes)
+    h = 1e-7
+    lp, lm = _exact_loop(num, den, th + h), _exact_loop(num, den, th - h)
+    d_th = 4 * rel / (abs(abs(lp) ** 2 - abs(lm) ** 2) / (2 * h))
+    d_pm = np.degrees(rel + abs(np.angle(lp / lm)) / (2 * h) * d_th)
+    pm = (np.degrees(np.angle(_exact_loop(num, den, th))) + 360.0) % 360.0 - 180.0
+    assert abs(pm) > 80 and d_th < 1e-9 and d_pm < 1e-6  # bounds far below the margins themselves
+    assert m.crossover_rad_s == pytest.approx(th / Ts, rel=0, abs=d_th / Ts)
+    assert m.phase_margin_deg == pytest.approx(pm, abs=d_pm)
+    assert m.delay_margin_s == pytest.approx(np.radians(pm) / (th / Ts), rel=1e-6)

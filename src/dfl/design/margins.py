@@ -102,7 +102,7 @@ def _circle_angles(p, shift: float = 0.0) -> np.ndarray:
         p = _clean(p)
     r = np.roots(p) + shift  # empty for a constant or zero p
     th = np.abs(np.angle(r[np.abs(np.abs(r) - 1.0) < 1e-6]))
-    return np.unique(np.round(th, 12)) if not shift else np.unique(th)
+    return np.unique(th)
 
 
 def discrete_margins(num, den, Ts: float) -> LoopMargins:
