@@ -69,6 +69,10 @@ POLYS = {
     "odd coefficients": [3.0, -1.7, 0.4, 0.9, -0.35, 0.11],
     # integers 31 29 28 -29 (5 bits): t = (-1709, -1711, -120), gcd 1, 11 bits = 2 * 5 + 1
     "level one bit longer than the squares": np.array([31.0, 29.0, 28.0, -29.0]) / 32,
+    # t = (36, -27, 9) has gcd 9: divided by it, t(m-1) = 1 (its sign still +)
+    "level's last entry equal to its gcd": [4.0, 8.0, 1.0, 5.0],
+    # t = (40, -40, 80) has gcd 40: divided by it, t0 = 1
+    "level's first entry equal to its gcd": [1.0, -5.0, 5.0, -9.0],
 }
 
 
