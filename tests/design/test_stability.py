@@ -528,6 +528,22 @@ def test_verdicts_on_the_circle():
     # Jury failed within rounding, no pole within UNIT_CIRCLE_TOL of the circle
     ok, marg, text = _verdict(np.array([1.0 - 1e-7 + 0j, 0.1 + 0j]), False, ())
     assert (ok, marg) == (False, True) and text.startswith("marginally stable (pole within rounding")
+
+
+def test_a_pole_on_the_circle_beside_a_hidden_mode_is_labelled_a_pole():
+    from dfl.design.hidden_modes import HiddenMode
+    from dfl.design.stability import _verdict
+
+    # poles at -1 (a hidden mode) and at e^{+-j(pi - 1.5e-6)}: 1.5e-6 from -1, farther than the 1e-6
+    # that makes two poles one repeated pole, so they are other poles, and only -1 is the hidden mode
+    z1 = np.exp(1j * (np.pi - 1.5e-6))
+    poles = np.array([-1.0 + 0j, z1, np.conj(z1)])
+    hidden = (HiddenMode(location=-1.0 + 0j, magnitude=1.0, on_or_outside_unit_circle=True,
+                         kind="on unit circle", description=""),)
+    ok, marg, text = _verdict(poles, False, hidden)
+    assert (ok, marg) == (False, True)
+    assert text.count("hidden mode on the unit circle") == 1 and text.count("pole on the unit circle") == 1
+    assert "hidden mode on the unit circle at z = -1;" in text
     ok, marg, text = _verdict(np.array([0.99 + 0j, 0.1 + 0j]), True, ())
     assert (ok, marg, text) == (True, False, "asymptotically stable")
     # a conjugate pair on the circle is named once, with its upper root

@@ -286,7 +286,7 @@ def analyze_loop(controller: DiscreteController, joint: int = 0, delay_samples: 
     r_char = _trim(_padd(r_den, r_num))
     r_char = r_char / r_char[0]
     r_poles = _roots(r_char)
-    rj = jury(r_char) if len(r_char) > 1 else jr
+    rj = jury(r_char)  # degree >= 1: a causal controller keeps L strictly proper, cancellations too
     margins = discrete_margins(r_num, r_den, ts)
     asym, marg, verdict = _verdict(poles, jr.stable, tuple(modes))
     arrays = (num_d, den_d, num_g, den_g, ol_num, ol_den, char, poles, zeros, r_num, r_den, r_char, r_poles)
