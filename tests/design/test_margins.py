@@ -238,6 +238,19 @@ def test_a_gain_crossover_at_the_nyquist_frequency_is_reported_there(k, b):
     assert m.delay_margin_s == pytest.approx(0.0, abs=1e-13 * Ts)
 
 
+@pytest.mark.parametrize("k, b", [(-0.5, 0.5), (-1.5, -0.5)])
+def test_a_gain_crossover_where_l_is_plus_one_has_phase_margin_plus_180(k, b):
+    # L = k/(z + b), k = b - 1 < 0: L(-1) = +1 and |L| = 1 only at theta = pi; 180 + angle L is
+    # 180 + 0 = -180 + 360: the margin is reported in (-180, 180], i.e. +180 (a delay of one half
+    # period, pi/omega = Ts, reverses the sign). L(1) = k/(1 + b): the gain margin 1/|L(1)| at DC.
+    Ts = 0.01
+    m = discrete_margins([k], [1.0, b], Ts)
+    assert m.crossover_rad_s == pytest.approx(np.pi / Ts, rel=EPS, abs=0)
+    assert m.phase_margin_deg == pytest.approx(180.0, abs=1e-13)
+    assert m.delay_margin_s == pytest.approx(Ts, rel=4 * EPS)
+    assert m.gain_margin == pytest.approx((1 + b) / -k, rel=4 * EPS) and m.phase_crossover_rad_s == 0.0
+
+
 @pytest.mark.parametrize("k", [1e-20, 1e-26, 1e-28])
 def test_a_crossover_of_a_double_integrator_at_theta_1e_13(k):
     # L = k/(z - 1)^2: |L| = k/(2 sin(theta/2))^2 = 1 at theta_c = 2 asin(sqrt(k)/2) (1e-10 .. 1e-14
