@@ -238,8 +238,10 @@ def _verdict(poles, jury_ok: bool, hidden: tuple) -> tuple[bool, bool, str]:
             return False, False, f"unstable (repeated pole on the unit circle at z = {_fmt_z(on[i])})"
     hidden_locs = [h.location for h in hidden if h.kind == "on unit circle"]
     parts = []
+    # np.roots returns real poles with imag exactly 0 and complex ones in exact conjugate pairs;
+    # two poles on the circle are >= 1e-6 apart here, so a pair's imaginary parts are >= 5e-7
     for zc in sorted(on, key=lambda z: (z.real, z.imag)):
-        if zc.imag < -1e-12:
+        if zc.imag < 0:  # the lower member of a pair: named with the upper one
             continue
         label = "hidden mode" if any(abs(zc - h) < 1e-6 for h in hidden_locs) else "pole"
         parts.append(f"{label} on the unit circle at z = {_fmt_z(zc)}")
