@@ -70,9 +70,11 @@ def _find_cancellations(num, den, pole_parts: dict, zero_parts: dict):
     if len(num) < 2:
         return modes, num, den
     zeros = np.roots(num)
-    # process real roots and one of each complex pair
+    # process real roots and one of each complex pair: np.roots gives real roots an imaginary
+    # part of exactly 0 and complex ones in exact conjugate pairs (a pair closer than ~1e-8 comes
+    # out as two real roots), so the lower member of a pair is imag < 0
     for zn in sorted(zeros, key=lambda z: (abs(z.imag), z.real)):
-        if zn.imag < -1e-12 * max(1.0, abs(zn)):
+        if zn.imag < 0:
             continue
         is_real = abs(zn.imag) <= 1e-9 * max(1.0, abs(zn))
         z0 = complex(zn.real, 0.0) if is_real else complex(zn)
