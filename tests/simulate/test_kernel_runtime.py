@@ -1,28 +1,5 @@
-"""The digital loop's step control at a restart, and the kernels compiled without numba's
-reference counting (``dfl._numba_cache.njit_borrowed``): every allocation is freed."""
-
-import pytest
-
-from dfl.design.discretize import discretize_pd
-from dfl.simulate import simulate_digital
-
-
-@pytest.fixture(scope="module")
-def backward(gains):
-    return discretize_pd(gains, 0.01, "backward")
-
-
-def test_a_run_started_at_rest_takes_one_step_per_interval_after_the_first(puma, gains, backward, paper_traj):
-    # exact model at rest: f(x0) = 0, Hairer's start is 1e-6 s and the first interval needs
-    # 5 steps growing x10 each; its first step's proposal is only a lower bound, so the
-    # second interval starts from the interval's last proposal and spans it in one step
-    # (before, the restart step grew x10 per sample: 5 + 5 + 4 + 3 + 2 steps for 5 samples)
-    one = simulate_digital(puma, backward, gains, paper_traj, 0.01)
-    ten = simulate_digital(puma, backward, gains, paper_traj, 0.1)
-    assert one.metadata["n_steps"] == 5
-    assert ten.metadata["n_steps"] - one.metadata["n_steps"] == 9
-    assert ten.metadata["n_rejected_steps"] == 0
-
+"""The kernels compiled without numba's reference counting
+(``dfl._numba_cache.njit_borrowed``): every allocation is freed."""
 
 _COUNT_ALLOCATIONS = """
 import json

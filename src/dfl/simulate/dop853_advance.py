@@ -317,12 +317,7 @@ def _advance(t0, span, restart, dyn, law, IF, it, dense):
     the (usually longer) step that ended it; this avoids most step rejections. When that
     proposal is at least ``_SAFETY * span`` (the controller predicts a scaled error <= 1
     for the whole interval), the whole interval is tried in one step: on the PUMA 560 at
-    Ts = 0.01 s this takes one step per interval instead of 1.23 on average. When that
-    first step grew by the full factor (``_MAX_FACTOR``: its error was negligible, e.g.
-    Hairer's tiny start from rest), its proposal says only that a longer step fits, and
-    the interval's last proposal is kept for the restart if that is larger: otherwise the
-    restart step would grow by at most x10 per sample, and a run started at rest would
-    take ~15 steps instead of 5 for its first four samples. A step that
+    Ts = 0.01 s this takes one step per interval instead of 1.23 on average. A step that
     would cross a Coulomb friction kink is cut to end on it (:func:`_kink_landing`); a
     step cut short, there or at the end of the interval, keeps the previous proposal if
     that is larger.
@@ -358,7 +353,6 @@ def _advance(t0, span, restart, dyn, law, IF, it, dense):
     min_step = 10.0 * _EPS * max(abs(t0), abs(t0 + span))
     steps = 0
     j_out = 1
-    first_grew_full = False
     while tau < span:
         remaining = span - tau
         clipped = h >= remaining
@@ -382,8 +376,7 @@ def _advance(t0, span, restart, dyn, law, IF, it, dense):
                 finfo[0] = t0 + tau
                 return STATUS_NOT_PD
             if err < 1.0:
-                factor = _accepted_factor(err, rejected)
-                h_next = h_try * factor
+                h_next = h_try * _accepted_factor(err, rejected)
                 break
             h_try *= _rejected_factor(err)
             clipped = False
@@ -430,7 +423,6 @@ def _advance(t0, span, restart, dyn, law, IF, it, dense):
         if first:
             hstate[1] = h_next
             first = False
-            first_grew_full = factor == _MAX_FACTOR
         # a step cut short (to land on t1 or on a friction kink) keeps the previous proposal if that is larger
         h = max(h_next, h) if (clipped or cut) else h_next
         if steps > _MAX_STEPS_PER_INTERVAL:
@@ -439,7 +431,5 @@ def _advance(t0, span, restart, dyn, law, IF, it, dense):
             finfo[0] = t0 + tau
             return STATUS_MAX_STEPS
     hstate[0] = h
-    if first_grew_full and h > hstate[1]:
-        hstate[1] = h
     return STATUS_OK
 
