@@ -300,3 +300,22 @@ def test_design_figure_sizes(result):
     assert tuple(plot_closed_loop_bode(result).get_size_inches()) == (7.5, 6.0)
     assert tuple(plot_z_plane(result.analysis("tustin", 0)).get_size_inches()) == (6.5, 6.5)
     assert tuple(plot_step_comparison(result, t_final=0.05).get_size_inches()) == (7.5, 6.0)
+
+
+def test_drive_poles_picks_the_method_without_delay_from_a_mixed_list():
+    # the electrically driven loop's poles come from the requested method at delay 0, wherever
+    # it sits in the list: not from another method at delay 0 nor from the method delayed
+    from types import SimpleNamespace
+
+    from dfl.report.design_figures import _drive_poles
+
+    backward0 = SimpleNamespace(method="backward", delay_samples=0, poles=[0.5 + 0.1j, 0.5 - 0.1j])
+    tustin1 = SimpleNamespace(method="tustin", delay_samples=1, poles=[0.2, 0.3])
+    tustin0 = SimpleNamespace(method="tustin", delay_samples=0, poles=[-0.99, 0.0, 0.7])
+    poles, analysis = _drive_poles([backward0, tustin1, tustin0])
+    assert analysis is tustin0
+    np.testing.assert_array_equal(poles, [-0.99, 0.7])      # the pole at 0 is dropped
+    poles, analysis = _drive_poles([backward0, tustin1, tustin0], method="backward")
+    assert analysis is backward0
+    poles, analysis = _drive_poles([backward0, tustin1])
+    assert analysis is None and poles.size == 0
