@@ -63,6 +63,9 @@ _ERROR_EXPONENT = -1.0 / 8.0
 _EPS = np.finfo(np.float64).eps
 #: A friction kink predicted within this fraction of a step is crossed, not landed on (_kink_landing).
 _KINK_MIN_FRACTION = 1e-6
+#: Longest step of the exponential variant, as ``|lam| h``: its stages scale by
+#: ``exp(|lam| tau)``, which overflows past 709.78 (and ``exp(lam tau)`` underflows to 0).
+_EXP_STEP_LIMIT = 700.0
 
 
 @njit_borrowed
@@ -351,12 +354,20 @@ def _advance(t0, span, restart, dyn, law, IF, it, dense):
     if h <= 0.0:
         h = _initial_step(t0, span, dyn, law, it)
     min_step = 10.0 * _EPS * max(abs(t0), abs(t0 + span))
+    h_stiff = np.inf   # the exponential variant's longest step (_EXP_STEP_LIMIT)
+    if IF is not None and IF.enabled:
+        for i in range(IF.lam.shape[0]):
+            if IF.lam[i] < 0.0:
+                h_stiff = min(h_stiff, _EXP_STEP_LIMIT / -IF.lam[i])
     steps = 0
     j_out = 1
     while tau < span:
         remaining = span - tau
         clipped = h >= remaining
         h_try = remaining if clipped else h
+        if h_try > h_stiff:
+            h_try = h_stiff
+            clipped = False
         h_land = _kink_landing(dyn.plant, x, f, h_try, min_step)
         cut = h_land < h_try
         if cut:

@@ -62,7 +62,10 @@ def _phis(lam, tau):
                 tau * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x / 24.0))),
                 tau * tau * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x / 120.0))))
     em1 = math.expm1(x)
-    return em1 + 1.0, em1 / lam, (em1 - x) / (lam * lam)
+    # expm1(x) + 1 is exp(x) to 3e-16 relative for x > -1, but loses digits as exp(x) -> 0
+    # (all of them from x < -37 on, where it is exactly 0)
+    e = em1 + 1.0 if x > -1.0 else math.exp(x)
+    return e, em1 / lam, (em1 - x) / (lam * lam)
 
 
 @numba.njit(cache=True, inline="always")
