@@ -227,15 +227,7 @@ def _dop853_step(t, h, dyn, law, IF, it):
         else:
             if not _rhs(t + tau, ytmp, dyn, law, K[s]):
                 ok = False
-    for i in range(n2):
-        xnv[i] = 0.0
-    for j in range(_NST):
-        bj = _B[j]
-        if bj != 0.0:
-            for i in range(n2):
-                xnv[i] += bj * K[j, i]
-    for i in range(n2):
-        xnv[i] = xv[i] + h * xnv[i]
+    _stage_input(_B, _NST, K, xv, h, xnv)   # the new point: the weights b in place of a row of A
     if IF is not None and IF.enabled:
         _if_state(xnv, cz, IF.phi_table[_NST], IF.modes, xnew)
     else:
