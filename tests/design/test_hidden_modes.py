@@ -112,3 +112,96 @@ def test_a_common_pair_near_zero_with_an_imaginary_part_above_1e_9_is_a_complex_
     assert all(abs(m.location.real) < 1e-15 and m.kind == "inside" for m in modes)
     np.testing.assert_allclose(rnum, [1.0, -0.3], rtol=1e-14)
     np.testing.assert_allclose(rden, np.poly([0.5, 0.2]), rtol=1e-14)
+
+
+# ----------------------------------------------------------------------------- roots given by hand, boundaries
+def _linear_pair_at_residual(target):
+    """(a, b) with ``_rel_residual([1, -a], b) == target`` exactly, b - a = 2 target b (a, b ~ 0.5).
+
+    The residual is fl(b - a) / fl(b + a): b - a is exact (Sterbenz) and a multiple of 2^-53,
+    and a step of a by one ulp moves fl(b + a), so the ratio, by about one ulp of the target:
+    solve for a in exact rationals and search the ulps around it.
+    """
+    from fractions import Fraction
+
+    from dfl.design.zplane import _rel_residual
+
+    gap = round(target / 2.0**-53) * 2.0**-53           # b - a, exactly representable
+    a = float((Fraction(gap) / Fraction(target) - Fraction(gap)) / 2)
+    for k in range(-300, 301):
+        ak = a + k * np.spacing(a)
+        b = ak + gap
+        if b - ak == gap and _rel_residual(np.array([1.0, -ak]), b) == target:
+            return ak, b
+    raise AssertionError("no pair found")
+
+
+def test_a_residual_of_exactly_cancellation_tol_cancels():
+    # CANCELLATION_TOL is the largest relative residual that cancels (<=), for den, num and the
+    # naming of the elements alike: a linear den whose root is ~1e-9 from the zero, at exactly the tolerance
+    from dfl.design.hidden_modes import _cancel_roots
+
+    a, b = _linear_pair_at_residual(CANCELLATION_TOL)
+    modes, num, den = _find_cancellations([1.0, -b], [1.0, -a], {}, {})
+    assert len(modes) == 1 and modes[0].location == b             # np.roots of a linear num: b exactly
+    assert list(num) == [1.0] and list(den) == [1.0]
+    assert _describe_roots(b, {"den": [1.0, -a], "other": [1.0, -0.25]}) == ["den"]
+    # the numerator's own residual at a root handed in (b is den's root, ~1e-9 from num's)
+    modes, _, _ = _cancel_roots([1.0, -a], [1.0, -b], [b], {}, {})
+    assert len(modes) == 1 and modes[0].location == b
+    # one ulp of gap more (a one ulp lower): above the tolerance, nothing cancels
+    a_out = np.nextafter(a, 0.0)
+    assert _find_cancellations([1.0, -b], [1.0, -a_out], {}, {})[0] == []
+    assert _describe_roots(b, {"den": [1.0, -a_out]}) == []
+
+
+@pytest.mark.parametrize("x, b", [(1e-3, 5e-10), (-2e-3, 9e-10), (0.01, 8e-10)])
+def test_a_pair_close_to_the_real_axis_cancels_as_one_quadratic(x, b):
+    # a common pair x +- jb with b within the band of earlier versions that took a root as real
+    # (|imag| <= 1e-9 max(1, |z|)); b^2 is still resolved in x^2 + b^2 (relative 2.5e-13..6.4e-15).
+    # Both members cancel and the reduced loop is the exact quotient. Taken as the real root x, the
+    # derivative of den vanishes there (distance 0.6 > 1e-6): nothing cancelled; where it passed, one
+    # factor (z - x) came off each side and the pair's other member stayed (its conjugate is skipped)
+    from dfl.design.hidden_modes import _cancel_roots
+
+    pair = [1.0, -2.0 * x, x * x + b * b]
+    num = np.polymul(pair, [1.0, -0.3])
+    den = np.polymul(pair, np.poly([0.2, 0.7]))
+    modes, rnum, rden = _cancel_roots(num, den, [complex(x, b), complex(x, -b), 0.3], {}, {})
+    assert sorted((m.location for m in modes), key=lambda z: z.imag) == [complex(x, -b), complex(x, b)]
+    np.testing.assert_allclose(rnum, [1.0, -0.3], rtol=1e-13, atol=1e-14)
+    np.testing.assert_allclose(rden, np.poly([0.2, 0.7]), rtol=1e-13, atol=1e-14)
+    # the same through np.roots, which resolves this pair as complex with |imag| within 1e-9
+    modes, rnum, rden = _find_cancellations(num, den, {}, {})
+    assert len(modes) == 2 and all(abs(m.location - x) < 2 * b for m in modes)
+    np.testing.assert_allclose(rnum, [1.0, -0.3], rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(rden, np.poly([0.2, 0.7]), rtol=1e-12, atol=1e-14)
+
+
+def test_a_complex_pair_is_not_divided_out_of_a_linear_side():
+    # a pair x +- 1e-12 j handed in against a linear den (or num) z - x: residual and distance pass
+    # (the pair is 1e-12 from x), but a quadratic factor cannot come out of a first-degree polynomial:
+    # nothing cancels and both sides stay as given
+    from dfl.design.hidden_modes import _cancel_roots
+
+    x, b = 0.5, 1e-12
+    pair = np.array([1.0, -2.0 * x, x * x + b * b])
+    for num, den in ((np.polymul(pair, [1.0, -0.3]), [1.0, -x]), ([1.0, -x], np.polymul(pair, [1.0, -0.2]))):
+        modes, rnum, rden = _cancel_roots(num, den, [complex(x, b), complex(x, -b)], {}, {})
+        assert modes == []
+        np.testing.assert_array_equal(rnum, num)
+        np.testing.assert_array_equal(rden, den)
+
+
+def test_the_alternating_sign_text_is_for_modes_strictly_within_1e_6_of_minus_one():
+    # a pair -1 +- 1e-6 j handed in: |z0 + 1| is exactly 1e-6 (z0 + 1 = 1e-6 j), on the circle
+    # (|z0| - 1 = 5e-13): the text is for modes closer than 1e-6
+    from dfl.design.hidden_modes import _cancel_roots
+
+    z0 = complex(-1.0, 1e-6)
+    assert abs(z0 + 1) == 1e-6
+    pair = [1.0, 2.0, abs(z0) ** 2]
+    modes, _, _ = _cancel_roots(np.polymul(pair, [1.0, -0.3]), np.polymul(pair, np.poly([0.2, 0.6])),
+                                [z0, z0.conjugate(), 0.3], {}, {})
+    assert len(modes) == 2 and all(m.kind == "on unit circle" for m in modes)
+    assert not any("alternating sign" in m.description for m in modes)

@@ -3,7 +3,8 @@
 The paper (Section VI) cancels the controller pole at ``z = -1`` (Tustin) against
 the ZOH zero at ``z = -1``; the mode remains, on the unit circle (docs/method.md §6).
 :func:`_find_cancellations` finds every common root of an open loop's numerator and
-denominator (a residual and a distance test, :data:`CANCELLATION_TOL`,
+denominator (:func:`_cancel_roots`: of the numerator's roots, those that pass a residual and a
+distance test on the denominator, :data:`CANCELLATION_TOL`,
 :data:`CANCELLATION_DISTANCE`), records it as a :class:`HiddenMode` naming the
 elements whose pole and zero cancel, and returns the reduced loop.
 """
@@ -65,19 +66,29 @@ def _describe_roots(z0, parts: dict) -> list[str]:
 def _find_cancellations(num, den, pole_parts: dict, zero_parts: dict):
     """Common roots of num and den; returns (modes, reduced_num, reduced_den)."""
     num = _trim(np.asarray(num, float))
+    if len(num) < 2:
+        return [], num, _trim(np.asarray(den, float))
+    return _cancel_roots(num, den, np.roots(num), pole_parts, zero_parts)
+
+
+def _cancel_roots(num, den, zeros, pole_parts: dict, zero_parts: dict):
+    """Deflate num and den by each of the roots ``zeros`` of num that den shares.
+
+    ``zeros`` as ``np.roots`` gives them: real roots with an imaginary part of exactly 0,
+    complex ones in exact conjugate pairs. A complex root, however close to the real axis,
+    is deflated with its conjugate as one quadratic factor: taken as real it would remove
+    one root of the pair from each side and leave the other (its conjugate is skipped).
+    Returns (modes, reduced_num, reduced_den).
+    """
+    num = _trim(np.asarray(num, float))
     den = _trim(np.asarray(den, float))
     modes: list[HiddenMode] = []
-    if len(num) < 2:
-        return modes, num, den
-    zeros = np.roots(num)
-    # process real roots and one of each complex pair: np.roots gives real roots an imaginary
-    # part of exactly 0 and complex ones in exact conjugate pairs (a pair closer than ~1e-8 comes
-    # out as two real roots), so the lower member of a pair is imag < 0
+    # process real roots and the upper member of each complex pair (imag > 0)
     for zn in sorted(zeros, key=lambda z: (abs(z.imag), z.real)):
         if zn.imag < 0:
             continue
-        is_real = abs(zn.imag) <= 1e-9 * max(1.0, abs(zn))
-        z0 = complex(zn.real, 0.0) if is_real else complex(zn)
+        is_real = zn.imag == 0
+        z0 = complex(zn)
         if is_real and abs(z0.real - round(z0.real)) <= 4.0 * np.finfo(float).eps:
             # -1, 0, 1 computed as a root carry an ulp of rounding; deflating by the
             # exact integer keeps (z - 1)^2 exact in the reduced loop (discrete_margins
