@@ -180,13 +180,14 @@ def test_a_pair_close_to_the_real_axis_cancels_as_one_quadratic(x, b):
 
 def test_a_complex_pair_is_not_divided_out_of_a_linear_side():
     # a pair x +- 1e-12 j handed in against a linear den (or num) z - x: residual and distance pass
-    # (the pair is 1e-12 from x), but a quadratic factor cannot come out of a first-degree polynomial:
-    # nothing cancels and both sides stay as given
+    # (the pair is 1e-12 from x; the other side has roots x and x + 1e-7, so its Newton bound at the
+    # pair is ~2e-12), but a quadratic factor cannot come out of a first-degree polynomial: nothing
+    # cancels and both sides stay as given
     from dfl.design.hidden_modes import _cancel_roots
 
     x, b = 0.5, 1e-12
-    pair = np.array([1.0, -2.0 * x, x * x + b * b])
-    for num, den in ((np.polymul(pair, [1.0, -0.3]), [1.0, -x]), ([1.0, -x], np.polymul(pair, [1.0, -0.2]))):
+    near = np.poly([x, x + 1e-7, 0.2])
+    for num, den in ((near, [1.0, -x]), ([1.0, -x], near)):
         modes, rnum, rden = _cancel_roots(num, den, [complex(x, b), complex(x, -b)], {}, {})
         assert modes == []
         np.testing.assert_array_equal(rnum, num)
