@@ -115,6 +115,7 @@ TESTS = {
     "src/dfl/report/figures.py": ["tests/report/test_figures_built.py"],
     # a small design (run_design); the readability tests that need a `dfl reproduce` are left out
     "src/dfl/report/design_figures.py": ["tests/report/test_design_figures.py",
+                                         "tests/report/test_design_figure_legibility.py",
                                          "tests/report/test_figure_readability.py",
                                          "-k", "not captions_say and not long_horizon_caption"],
     # the helpers (summary.json's assembly, write_run, the figure set) on synthetic runs; reproduce() itself

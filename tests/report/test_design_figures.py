@@ -262,6 +262,7 @@ def test_zoom_widens_for_the_points_within_0_25_of_its_centre(result):
     (lo, hi), (bottom, top) = limits(-0.7)          # the zero at -1 is 0.3 away: not near, the default 0.08
     assert (lo, hi) == pytest.approx((-0.78, -0.62), abs=1e-12)
     assert (bottom, top) == pytest.approx((-0.048, 0.048), abs=1e-12)   # 0.6 of the half width
+    assert limits(-0.75)[0] == pytest.approx((-0.83, -0.67), abs=1e-12)   # exactly 0.25 away: not near
     (lo, hi), (bottom, top) = limits(-0.85)         # 0.15 away: 1.3 times that
     assert (lo, hi) == pytest.approx((-0.85 - 0.195, -0.85 + 0.195), abs=1e-12)
     assert (bottom, top) == pytest.approx((-0.117, 0.117), abs=1e-12)
@@ -319,3 +320,57 @@ def test_drive_poles_picks_the_method_without_delay_from_a_mixed_list():
     assert analysis is backward0
     poles, analysis = _drive_poles([backward0, tustin1])
     assert analysis is None and poles.size == 0
+
+
+def test_drive_poles_leave_out_those_within_1e_9_of_the_origin():
+    # a pole at exactly 1e-9 is the origin (left out), one at 1.5e-9 is not
+    from types import SimpleNamespace
+
+    from dfl.report.design_figures import _drive_poles
+
+    loop = SimpleNamespace(method="tustin", delay_samples=0, poles=[1e-9, -1e-9j, 1.5e-9, 0.7])
+    poles, _ = _drive_poles([loop])
+    np.testing.assert_array_equal(poles, [1.5e-9, 0.7])
+
+
+def test_bode_default_frequencies_and_shared_axis(result):
+    # the documented default: 400 points log-spaced over 1 .. 1e4 rad/s, on both axes, one frequency axis
+    ax_m, ax_p = plot_closed_loop_bode(result).axes
+    for ax in (ax_m, ax_p):
+        for line in _joint_lines(ax):
+            np.testing.assert_array_equal(line.get_xdata(), np.logspace(0.0, 4.0, 400))
+    assert ax_m.get_shared_x_axes().joined(ax_m, ax_p)
+
+
+def test_bode_coinciding_joints_are_dashed_in_turn(result):
+    # the six joints' curves coincide (same gains): each is dashed, starting its dash elsewhere, so every
+    # colour shows along the shared curve; joints that differ stay solid
+    for ax in plot_closed_loop_bode(result).axes:
+        lines = _joint_lines(ax)
+        assert all(ln.get_linestyle() == "--" for ln in lines)
+        assert len({ln._unscaled_dash_pattern[0] for ln in lines}) == 6   # noqa: SLF001
+    two = run_design(DesignSpec(Kp=[1000.0, 400.0], Kd=[44.72, 28.28], n_joints=2, methods=("tustin",),
+                                delays=(0,), compare_Ts=()))
+    assert all(ln.get_linestyle() == "-" for ax in plot_closed_loop_bode(two).axes for ln in _joint_lines(ax))
+
+
+def test_z_plane_keeps_only_the_requested_delays(result):
+    for delays, tags in (((1,), ["d = 1"]), ((0,), ["d = 0"]), ((0, 1), ["d = 0", "d = 1"])):
+        labels = [ln.get_label() for ln in plot_z_plane(result, methods=("tustin",), delays=delays).axes[0].get_lines()
+                  if ln.get_label().startswith("poles:")]
+        assert [lb.split(", ")[1] for lb in labels] == tags
+
+
+def test_step_data_grid_reaches_t_final_within_1e_9_of_a_sample(result):
+    # the sampling instants run up to t_final, an instant at most 1e-9 Ts after it included (t_final / Ts
+    # in floating point: 0.29 / 0.01 = 28.999999999999996); 2 points a sample is the least allowed
+    ts = result.controllers["tustin"].Ts
+    assert step_comparison_data(result, "tustin", t_final=0.29).t_samples[-1] == pytest.approx(0.29, abs=1e-15)
+    for frac, last in ((0.5e-9, 30), (1.5e-9, 29)):
+        s = step_comparison_data(result, "tustin", t_final=(30 - frac) * ts, points_per_sample=2)
+        assert s.t_samples.size == last + 1 and s.t.size == 2 * last + 1
+
+
+def test_step_figure_default_horizon_is_half_a_second(result):
+    ax_y, ax_u = plot_step_comparison(result).axes
+    assert max(ln.get_xdata()[-1] for ln in ax_y.get_lines()) == pytest.approx(0.5, abs=1e-12)

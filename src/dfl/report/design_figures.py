@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.markers import MarkerStyle
 from matplotlib.ticker import MaxNLocator
 
 from dfl.design.discretize import DiscreteController
@@ -23,6 +24,47 @@ from .figures import _grid, _mark_coinciding, _solid_legend_handles, coinciding_
 
 __all__ = ["plot_closed_loop_bode", "plot_z_plane", "StepComparison", "step_comparison_data",
            "plot_step_comparison"]
+
+
+#: The z-plane's elements (Fig. 13), each styled once for the main axes, the zoom and the legends
+#: (line widths, marker sizes and edges in pt). The unit circle is no heavier than any marker's edge,
+#: so a pole or zero on it shows; the axes' lines and the label's arrow, guides, are lighter still;
+#: a hidden mode's ring encloses the pole and zero it marks (tests/report/test_design_figure_legibility.py).
+_Z_STYLE: dict[str, dict[str, Any]] = {
+    "unit_circle": dict(color="0.3", lw=1),
+    "axis": dict(color="0.8", lw=0.8),
+    "pole": dict(marker="x", ms=9, mew=2, ls="none"),
+    "zero": dict(marker="o", mfc="none", ms=8, ls="none"),
+    "drive_pole": dict(marker="+", color="C3", ms=11, mew=2, ls="none"),
+    "hidden_mode": dict(marker="o", mfc="none", mec="red", ms=20, mew=2, ls="none"),
+    "controller_pole": dict(marker="s", mfc="none", mec="k", ms=13, mew=1.5, ls="none"),
+    "zoh_zero": dict(marker="D", mfc="none", mec="C2", ms=17, mew=1.5, ls="none"),
+    "arrow": dict(arrowstyle="->", color="C3", lw=0.8),
+}
+#: The zoom's box in the main axes' coordinates (x0, y0, width, height): below and right of z = -1,
+#: clear of the legend (upper left) and of the poles near z = 1; its legend to its right.
+_ZOOM_BOX = (0.08, 0.07, 0.46, 0.40)
+#: At most this many intervals between the zoom's tick labels, on either axis (xx-small labels).
+_ZOOM_BINS = 5
+#: Height of the zoom's label of the worst driven-arm pole above that pole (pt).
+_LABEL_RISE_PT = 18
+
+
+def _fit_legend_markers(leg) -> None:
+    """Legend markers no taller than a row of the legend (the label's font size plus the row spacing).
+
+    A marker drawn at its size in the axes (the hidden mode's ring, 20 pt) would overlap the entries
+    above and below it and stick out of the legend's frame; a smaller one keeps its size.
+    """
+    row_pt = leg.prop.get_size_in_points() * (1.0 + leg.labelspacing)
+    for handle in leg.legend_handles:
+        marker = MarkerStyle(handle.get_marker())
+        v = np.asarray(marker.get_path().transformed(marker.get_transform()).vertices)
+        if not v.size:
+            continue   # a line without marker
+        height = float(np.ptp(v[:, 1]))   # of a marker of size 1
+        fit = (row_pt - handle.get_markeredgewidth()) / height
+        handle.set_markersize(min(handle.get_markersize(), fit))
 
 
 def _check_result(result) -> DesignResult:
@@ -101,12 +143,17 @@ def _analyses(source, methods=None, delays=None) -> list[LoopAnalysis]:
     return pool
 
 
+#: Poles of the driven arm's loop within this of z = 0 are the origin (a delay's poles there are
+#: computed at 0 .. 1e-20) and are not drawn.
+_ORIGIN_TOL = 1e-9
+
+
 def _drive_poles(drive, method: str = "tustin"):
     """Poles (nonzero) of the loop on the electrically driven arm for ``method`` without delay, and the analysis."""
     for a in drive or ():
         if a.method == method and a.delay_samples == 0:
             p = np.asarray(a.poles)
-            return p[np.abs(p) > 1e-9], a
+            return p[np.abs(p) > _ORIGIN_TOL], a
     return np.zeros(0, dtype=complex), None
 
 
@@ -139,38 +186,34 @@ def plot_z_plane(source, methods=None, delays=None, drive=(), zoom_center: compl
     fig = Figure(figsize=(6.5, 6.5), layout="constrained")
     ax = fig.subplots()
     th = np.linspace(0.0, 2.0 * np.pi, 721)
-    ax.plot(np.cos(th), np.sin(th), color="0.3", lw=1, label="unit circle |z| = 1")
+    ax.plot(np.cos(th), np.sin(th), label="unit circle |z| = 1", **_Z_STYLE["unit_circle"])
     hidden = []
     marks: list[tuple[np.ndarray, dict[str, Any]]] = []   # (points, plot kwargs): main axes and inset
     for i, a in enumerate(pool):
         c = f"C{i % 10}"
         tag = f"{a.method}, d = {a.delay_samples}, Ts = {a.Ts:g} s"
-        marks.append((a.poles, dict(marker="x", color=c, ms=9, mew=2, ls="none", label=f"poles: {tag}")))
+        marks.append((a.poles, dict(_Z_STYLE["pole"], color=c, label=f"poles: {tag}")))
         if a.zeros.size:
-            marks.append((a.zeros, dict(marker="o", mfc="none", color=c, ms=8, ls="none", label=f"zeros: {tag}")))
+            marks.append((a.zeros, dict(_Z_STYLE["zero"], color=c, label=f"zeros: {tag}")))
         hidden += [h.location for h in a.hidden_modes]
     drive_p, drive_a = _drive_poles(drive, pool[0].method)
     if drive_a is not None:
-        marks.append((drive_p, dict(marker="+", color="C3", ms=11, mew=2, ls="none",
+        marks.append((drive_p, dict(_Z_STYLE["drive_pole"],
                                     label=f"poles on the electrically driven arm, {drive_a.method}, d = 0 "
                                           f"(max |z| = {drive_a.max_pole_magnitude:.3f})")))
+    if hidden:
+        marks.append((np.array(hidden), dict(_Z_STYLE["hidden_mode"], label="hidden mode (pole-zero cancellation)")))
     for pts, kw in marks:
         pts = np.asarray(pts)
         ax.plot(pts.real, pts.imag, **kw)
-    if hidden:
-        hz = np.array(hidden)
-        ax.plot(hz.real, hz.imag, "o", mfc="none", mec="red", ms=20, mew=2, ls="none",
-                label="hidden mode (pole-zero cancellation)")
-    ax.axhline(0.0, color="0.8", lw=0.8)
-    ax.axvline(0.0, color="0.8", lw=0.8)
+    ax.axhline(0.0, **_Z_STYLE["axis"])
+    ax.axvline(0.0, **_Z_STYLE["axis"])
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("Re z (-)")
     ax.set_ylabel("Im z (-)")
     ax.set_title("Closed-loop poles (x) and zeros (o) in the z-plane")
     _grid(ax)
-    ax.legend(fontsize="x-small", loc="upper left")
-    if hidden:
-        marks.append((np.array(hidden), dict(marker="o", mfc="none", mec="red", ms=20, mew=2, ls="none")))
+    _fit_legend_markers(ax.legend(fontsize="x-small", loc="upper left"))
     _z_zoom_inset(ax, pool[0], marks, zoom_center, drive_p)
     return fig
 
@@ -183,19 +226,18 @@ def _z_zoom_inset(ax, analysis: LoopAnalysis, marks, center: complex, drive_pole
     near = pts[np.abs(pts - center) < 0.25]
     if near.size:   # wide enough for every point near the centre, e.g. the drive-loop pole at -1.05
         half_width = max(half_width, 1.3 * float(np.max(np.abs(near - center))))
-    ins = ax.inset_axes([0.08, 0.07, 0.46, 0.40])
+    ins = ax.inset_axes(list(_ZOOM_BOX))
     th = np.linspace(0.0, 2.0 * np.pi, 4001)
-    ins.plot(np.cos(th), np.sin(th), color="0.3", lw=1)
-    ins.axhline(0.0, color="0.8", lw=0.8)
+    ins.plot(np.cos(th), np.sin(th), **_Z_STYLE["unit_circle"])
+    ins.axhline(0.0, **_Z_STYLE["axis"])
     for p, kw in marks:
         p = np.asarray(p, dtype=complex)
         ins.plot(p.real, p.imag, **{**kw, "label": None})
     ctrl_poles = np.roots(np.asarray(analysis.controller_den, dtype=float))
     zoh_zeros = np.roots(np.asarray(analysis.plant_num, dtype=float))
-    ins.plot(ctrl_poles.real, ctrl_poles.imag, "s", mfc="none", mec="k", ms=13, mew=1.5, ls="none",
-             label=f"controller pole ({analysis.method})")
-    ins.plot(zoh_zeros.real, zoh_zeros.imag, "D", mfc="none", mec="C2", ms=17, mew=1.5, ls="none",
-             label="ZOH zero of the plant G(z)")
+    ins.plot(ctrl_poles.real, ctrl_poles.imag, label=f"controller pole ({analysis.method})",
+             **_Z_STYLE["controller_pole"])
+    ins.plot(zoh_zeros.real, zoh_zeros.imag, label="ZOH zero of the plant G(z)", **_Z_STYLE["zoh_zero"])
     ins.set_xlim(center.real - half_width, center.real + half_width)
     ins.set_ylim(center.imag - 0.6 * half_width, center.imag + 0.6 * half_width)
     drive_poles = np.asarray(drive_poles, dtype=complex)
@@ -203,15 +245,15 @@ def _z_zoom_inset(ax, analysis: LoopAnalysis, marks, center: complex, drive_pole
         worst = drive_poles[np.argmax(np.abs(drive_poles))]
         if abs(worst - center) < half_width:
             ins.annotate(f"z = {worst.real:.3f}\n|z| = {abs(worst):.3f} > 1", (worst.real, worst.imag),
-                         xytext=(0, 18), textcoords="offset points", ha="center", fontsize="xx-small", color="C3",
-                         arrowprops=dict(arrowstyle="->", color="C3", lw=0.8))
+                         xytext=(0, _LABEL_RISE_PT), textcoords="offset points", ha="center", fontsize="xx-small",
+                         color="C3", arrowprops=_Z_STYLE["arrow"])
     ins.set_title(f"zoom around z = {center.real:g}", fontsize="x-small")
     ins.tick_params(labelsize="xx-small")
     _grid(ins)
-    ins.xaxis.set_major_locator(MaxNLocator(5))
-    ins.yaxis.set_major_locator(MaxNLocator(5))
-    ins.legend(fontsize="xx-small", loc="upper left", bbox_to_anchor=(1.02, 1.0), markerscale=0.6,
-               title="in the zoom", title_fontsize="xx-small")
+    for axis in (ins.xaxis, ins.yaxis):
+        axis.set_major_locator(MaxNLocator(_ZOOM_BINS))
+    _fit_legend_markers(ins.legend(fontsize="xx-small", loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                                   title="in the zoom", title_fontsize="xx-small"))
     ax.indicate_inset_zoom(ins, edgecolor="0.4")
 
 
