@@ -295,3 +295,44 @@ def test_figures_are_built_without_warnings():
         for ax in fig.axes:
             lines = ax.xaxis.get_gridlines() + ax.yaxis.get_gridlines()
             assert lines and all(gl.get_visible() for gl in lines), fig
+
+
+def _draws(fig):
+    """A list that counts the figure's draws (one entry per ``draw_event``)."""
+    events = []
+    fig.canvas.mpl_connect("draw_event", events.append)
+    return events
+
+
+def _long_horizon(run):
+    return rf.plot_long_horizon({"a": run, "b": run}, V_max=[40.0, 30.0], paper_horizon_s=0.1)
+
+
+@pytest.mark.parametrize("build", [rf.plot_load_torques, rf.plot_output, _long_horizon])
+def test_save_figure_draws_once_and_saves_what_savefig_saves(tmp_path, build):
+    from PIL import Image
+
+    run = make_run(0.3, error=1e-3, n=2)
+    fig, reference = build(run), build(run)
+    events, reference_events = _draws(fig), _draws(reference)
+    rf.save_figure(fig, tmp_path / "once.png")
+    reference.savefig(tmp_path / "savefig.png", dpi=110)   # matplotlib's own: a layout draw, then the PNG's
+    assert len(events) == 1 and len(reference_events) == 2
+    with Image.open(tmp_path / "once.png") as a, Image.open(tmp_path / "savefig.png") as b:
+        width, height = (12.0, 6.4) if build is _long_horizon else (7.5, 3.4)   # inches
+        assert a.size == b.size == (round(width * 110), round(height * 110))
+        assert np.array_equal(np.asarray(a), np.asarray(b))     # every pixel
+    # the figure keeps its layout engine and resolution: a second save draws it the same
+    assert type(fig.get_layout_engine()).__name__ == "ConstrainedLayoutEngine" and fig.dpi == reference.dpi
+    rf.save_figure(fig, tmp_path / "again.png")
+    assert (tmp_path / "again.png").read_bytes() == (tmp_path / "once.png").read_bytes()
+
+
+def test_save_figure_without_layout_engine(tmp_path):
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(2.0, 1.0))
+    fig.subplots().plot([0, 1], [0, 1])
+    events = _draws(fig)
+    rf.save_figure(fig, tmp_path / "plain.png", dpi=50)
+    assert len(events) == 1 and fig.get_layout_engine() is None

@@ -280,5 +280,35 @@ def plot_long_horizon(runs: dict, V_max=None, paper_horizon_s: float | None = No
 
 
 def save_figure(fig: Figure, path, dpi: int = 110) -> None:
-    """Save ``fig`` as PNG at ``path``."""
-    fig.savefig(path, dpi=dpi)
+    """Save ``fig`` as PNG at ``path``, drawing it once.
+
+    ``Figure.savefig`` of a figure with a layout engine draws it twice: once (without
+    output) to run the engine, once to render. Here the engine (constrained layout) runs
+    alone, at the saved resolution and with the renderer the PNG is drawn with, then the
+    figure is saved without it: the same pixels for half the drawing. The figure keeps
+    its layout engine and dpi.
+
+    Parameters
+    ----------
+    fig : Figure
+    path : str or Path
+        The PNG file.
+    dpi : int
+        Resolution, pixels per inch.
+    """
+    engine = fig.get_layout_engine()
+    if engine is None or not fig.axes:
+        fig.savefig(path, dpi=dpi)
+        return
+    dpi_before = fig.dpi
+    try:
+        fig.dpi = dpi
+        try:
+            engine.execute(fig)   # what Figure.draw does first when it has a layout engine
+        except ValueError:        # as Figure.draw: a layout that does not fit is left as it is
+            pass
+        fig.set_layout_engine(None)
+        fig.savefig(path, dpi=dpi)
+    finally:
+        fig.set_layout_engine(engine)
+        fig.dpi = dpi_before

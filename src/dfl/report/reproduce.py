@@ -353,33 +353,42 @@ def _z_plane_with_drive(design, drive):
     return plot_z_plane(design, methods=("tustin",), drive=drive)
 
 
-def _write_figures(directory: Path, study, design, runs, drive=()) -> list[str]:
+def _figure_builders(study, design, runs, drive=()) -> dict:
+    """The figures of :func:`reproduce`: file name -> function of no argument that builds the Figure."""
     from .design_figures import plot_closed_loop_bode
 
     cont, tustin, prewarp = (runs[n] for n in PAPER_RUN_NAMES)
     V_max = study.plant().motors.V_max
     t_plot = np.linspace(0.0, float(cont.t[-1]), 801)
     figs = {
-        "fig03_desired_trajectory.png": simfig.plot_desired_trajectory(study.trajectory(), t_plot),
-        "fig04_tracking_error_continuous.png": simfig.plot_tracking_error(cont, "Tracking error, continuous loop"),
-        "fig05_output_continuous.png": simfig.plot_output(cont, "Output trajectory, continuous loop"),
-        "fig06_closed_loop_bode.png": plot_closed_loop_bode(design),
-        "fig07_output_digital.png": simfig.plot_output(
+        "fig03_desired_trajectory.png": lambda: simfig.plot_desired_trajectory(study.trajectory(), t_plot),
+        "fig04_tracking_error_continuous.png": lambda: simfig.plot_tracking_error(
+            cont, "Tracking error, continuous loop"),
+        "fig05_output_continuous.png": lambda: simfig.plot_output(cont, "Output trajectory, continuous loop"),
+        "fig06_closed_loop_bode.png": lambda: plot_closed_loop_bode(design),
+        "fig07_output_digital.png": lambda: simfig.plot_output(
             tustin, f"Output trajectory, digital loop (Tustin, Ts = {tustin.Ts:g} s)"),
-        "fig08_tracking_error_digital.png": simfig.plot_tracking_error(
+        "fig08_tracking_error_digital.png": lambda: simfig.plot_tracking_error(
             tustin, f"Tracking error, digital loop (Tustin, Ts = {tustin.Ts:g} s)"),
-        "fig09_motor_voltages.png": simfig.plot_motor_voltages(tustin, V_max, "Motor voltages, digital loop (Tustin)"),
-        "fig10_load_torques.png": simfig.plot_load_torques(tustin, "Load torques, digital loop (Tustin)"),
-        "fig11_tracking_error_prewarp.png": simfig.plot_tracking_error(
+        "fig09_motor_voltages.png": lambda: simfig.plot_motor_voltages(
+            tustin, V_max, "Motor voltages, digital loop (Tustin)"),
+        "fig10_load_torques.png": lambda: simfig.plot_load_torques(tustin, "Load torques, digital loop (Tustin)"),
+        "fig11_tracking_error_prewarp.png": lambda: simfig.plot_tracking_error(
             prewarp, f"Tracking error, digital loop (prewarped Tustin, w = {design.spec.prewarp_rad_s:g} rad/s)"),
-        "fig13_z_plane.png": _z_plane_with_drive(design, drive),
+        "fig13_z_plane.png": lambda: _z_plane_with_drive(design, drive),
     }
     if "digital_tustin_long" in runs and "digital_prewarp_long" in runs:
-        figs["fig14_long_horizon.png"] = simfig.plot_long_horizon(
+        figs["fig14_long_horizon.png"] = lambda: simfig.plot_long_horizon(
             {"Tustin": runs["digital_tustin_long"], "prewarped Tustin": runs["digital_prewarp_long"]}, V_max,
             paper_horizon_s=float(cont.t[-1]))
-    for name, fig in figs.items():
-        simfig.save_figure(fig, directory / name)
+    return figs
+
+
+def _write_figures(directory: Path, study, design, runs, drive=()) -> list[str]:
+    """Build and save the figures of :func:`_figure_builders` in ``directory``, one at a time; their names."""
+    figs = _figure_builders(study, design, runs, drive)
+    for name, build in figs.items():
+        simfig.save_figure(build(), directory / name)
     return list(figs)
 
 
