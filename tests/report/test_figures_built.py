@@ -315,7 +315,9 @@ def test_save_figure_draws_once_and_saves_what_savefig_saves(tmp_path, build):
     run = make_run(0.3, error=1e-3, n=2)
     fig, reference = build(run), build(run)
     events, reference_events = _draws(fig), _draws(reference)
+    canvas = fig.canvas
     rf.save_figure(fig, tmp_path / "once.png")
+    assert fig.canvas is canvas
     reference.savefig(tmp_path / "savefig.png", dpi=110)   # matplotlib's own: a layout draw, then the PNG's
     assert len(events) == 1 and len(reference_events) == 2
     with Image.open(tmp_path / "once.png") as a, Image.open(tmp_path / "savefig.png") as b:
@@ -336,3 +338,19 @@ def test_save_figure_without_layout_engine(tmp_path):
     events = _draws(fig)
     rf.save_figure(fig, tmp_path / "plain.png", dpi=50)
     assert len(events) == 1 and fig.get_layout_engine() is None
+
+
+def test_save_figure_measures_each_text_once(tmp_path, monkeypatch):
+    # the layout and the PNG share one renderer (and its cache of text sizes), as in Figure.savefig
+    from matplotlib.backends.backend_agg import RendererAgg
+
+    measured = []
+    measure = RendererAgg.get_text_width_height_descent
+    monkeypatch.setattr(RendererAgg, "get_text_width_height_descent",
+                        lambda self, s, prop, ismath: measured.append(s) or measure(self, s, prop, ismath))
+    run = make_run(0.3, error=1e-3, n=2)
+    rf.plot_output(run).savefig(tmp_path / "savefig.png", dpi=110)
+    by_savefig = sorted(measured)
+    measured.clear()
+    rf.save_figure(rf.plot_output(run), tmp_path / "once.png")
+    assert by_savefig and sorted(measured) == by_savefig

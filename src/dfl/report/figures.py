@@ -296,12 +296,17 @@ def save_figure(fig: Figure, path, dpi: int = 110) -> None:
     dpi : int
         Resolution, pixels per inch.
     """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
     engine = fig.get_layout_engine()
     if engine is None or not fig.axes:
         fig.savefig(path, dpi=dpi)
         return
-    dpi_before = fig.dpi
+    dpi_before, canvas_before = fig.dpi, fig.canvas
     try:
+        # one Agg canvas for the layout and the PNG: one renderer, so the text sizes measured
+        # for the layout are found in its cache when the PNG is drawn
+        FigureCanvasAgg(fig)
         fig.dpi = dpi
         try:
             engine.execute(fig)   # what Figure.draw does first when it has a layout engine
@@ -312,3 +317,4 @@ def save_figure(fig: Figure, path, dpi: int = 110) -> None:
     finally:
         fig.set_layout_engine(engine)
         fig.dpi = dpi_before
+        fig.set_canvas(canvas_before)
