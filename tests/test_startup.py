@@ -55,3 +55,13 @@ def test_dfl_validate_of_the_builtin_study_imports_neither_pinocchio_nor_scipy_s
     imported = set(out.stdout.split())
     assert not {m for m in imported if m.split(".")[0] in ("pinocchio", "matplotlib", "numba")}, imported
     assert not {m for m in imported if m == "scipy.signal" or m.startswith("scipy.signal.")}, imported
+
+
+def test_reproduce_imports_matplotlib_only_for_its_figures():
+    # what dfl reproduce imports until the perturbation table's workers are forked (the report modules, the
+    # table, the inductance study, the figure helpers the captions use): no matplotlib, so the workers are
+    # forked without it and this process imports it while they run
+    code = ("import dfl.cli.paper, dfl.report.reproduce, dfl.report.inductance, dfl.report.sensitivity, "
+            "dfl.report.figures, dfl.report.captions, dfl.sweep.points")
+    assert "matplotlib" not in _imported_after(code)
+    assert "matplotlib" in _imported_after(code + "\nimport dfl.report.figures as f\nf._figure()")

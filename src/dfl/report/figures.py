@@ -7,8 +7,12 @@ labelled with units, one line per joint with a legend.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from matplotlib.figure import Figure
+
+if TYPE_CHECKING:   # imported where a figure is made: the helpers (captions, reproduce) do without matplotlib
+    from matplotlib.figure import Figure
 
 __all__ = ["plot_desired_trajectory", "plot_tracking_error", "plot_output", "plot_motor_voltages",
            "plot_load_torques", "plot_long_horizon", "save_figure", "coinciding_joints", "describe_coinciding",
@@ -132,6 +136,8 @@ def _grid(ax, which: str = "major") -> None:
 
 
 def _figure(rows=1, height=3.4):
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(7.5, height * rows), layout="constrained")
     axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
     for ax in axes:
@@ -253,6 +259,8 @@ def plot_long_horizon(runs: dict, V_max=None, paper_horizon_s: float | None = No
     paper_horizon_s : float, optional
         The paper's simulated time, s.
     """
+    from matplotlib.figure import Figure
+
     cols = max(1, len(runs))
     fig = Figure(figsize=(6.0 * cols, 6.4), layout="constrained")
     axes = fig.subplots(2, cols, sharex=True, squeeze=False)

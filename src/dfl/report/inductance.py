@@ -24,8 +24,12 @@ into the reproduce output.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from matplotlib.figure import Figure
+
+if TYPE_CHECKING:   # matplotlib is imported by inductance_figure: the study's worker is forked without it
+    from matplotlib.figure import Figure
 
 __all__ = ["ASSUMED_TIME_CONSTANT_S", "SWEEP_TIME_CONSTANTS_S", "ERROR_CHANGE_LIMIT", "inductance_study",
            "inductance_section", "inductance_figure", "insert_section", "add_to_report", "FIGURE_FILE"]
@@ -208,6 +212,8 @@ def inductance_section(data: dict) -> list[str]:
 
 def inductance_figure(data: dict) -> Figure:
     """Spectral radius and the stable run's max error against L/R (log scale)."""
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(7.5, 5.5), layout="constrained")
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
     taus = np.array([r["L_over_R_s"] for r in data["sweep"]]) * 1e3
