@@ -91,6 +91,10 @@ def test_the_table_made_in_this_process_is_the_table_of_the_workers(result, tmp_
     # --workers 0: the perturbation table's runs in this process, after the figures; the same cells
     here = rp.reproduce(out_dir=tmp_path / "out", duration=DURATION, long_duration=LONG, workers=0)
     assert here.sensitivity == result.sensitivity and len(here.sensitivity.cells) == 60
+    # the CSV files, written by a forked process in the default run and by this one here, byte for byte
+    for name in rp.RUN_NAMES:
+        csv_name = f"timeseries_{name}.csv"
+        assert (here.out_dir / csv_name).read_bytes() == (result.out_dir / csv_name).read_bytes(), csv_name
     with pytest.raises(ValueError, match="workers must be an integer >= 0"):
         rp.reproduce(out_dir=tmp_path / "bad", workers=-1)
     assert not (tmp_path / "bad").exists()
@@ -105,6 +109,19 @@ def test_failure_leaves_no_directory(tmp_path, monkeypatch):
     monkeypatch.setattr(rp.simfig, "plot_load_torques", boom)
     with pytest.raises(RuntimeError, match="figure failed"):
         rp.reproduce(out_dir=out, duration=0.05, long_duration=0.1)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_failed_csv_file_leaves_no_directory(tmp_path, monkeypatch):
+    # the CSV files are written by a forked process: its error is raised here, and nothing is left
+    from dfl.simulate.results import SimulationResult
+
+    def boom(self, path):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(SimulationResult, "to_csv", boom)
+    with pytest.raises(OSError, match="disk full"):
+        rp.reproduce(out_dir=tmp_path / "out", duration=0.05, long_duration=0.1)
     assert list(tmp_path.iterdir()) == []
 
 

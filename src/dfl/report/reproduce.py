@@ -424,7 +424,9 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
     workers : int or None
         Worker processes of the perturbation table (forked; default one per core): its
         runs go on there while this process makes the other runs, the figures and the
-        inductance section. 0: they run in this process, at the end. The table is the same.
+        inductance section; one more forked process writes the CSV files while this one
+        draws the figures. 0: they run in this process, at the end. The table and the files
+        are the same.
 
     Returns
     -------
@@ -467,7 +469,7 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
         table_runs, t_table = table[0] if table else (None, time.perf_counter())
         result = _analyse_and_write(study, out_dir, design, runs, timings, table_runs, t_table, duration=duration,
                                     progress=progress, force=force, command=command,
-                                    inductance_runs=table[1] if table else None)
+                                    inductance_runs=table[1] if table else None, workers=workers)
     finally:
         for job in ([table[0][0], table[1]] if table else []):
             job.cancel()      # only does something when a job was not collected (an error)
@@ -475,11 +477,18 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
     return result
 
 
+def _write_time_series(directory: Path, runs) -> list[str]:
+    """Each run's ``timeseries_<run>.csv`` in ``directory``; their names."""
+    for name, run in runs.items():
+        run.to_csv(directory / f"timeseries_{name}.csv")
+    return [f"timeseries_{name}.csv" for name in runs]
+
+
 def _analyse_and_write(study, out_dir, design, runs, timings, table_runs, t_table, *, duration, progress, force,
-                       command, inductance_runs=None) -> ReproduceResult:
+                       command, inductance_runs=None, workers: int | None = None) -> ReproduceResult:
     """Everything of :func:`reproduce` after the paper's runs: verdicts, claims, figures, the inductance
     section (its data from ``inductance_runs`` when under way), the perturbation table (``table_runs``
-    under way since ``t_table``), the files."""
+    under way since ``t_table``), the files (the CSV files from a forked process unless ``workers == 0``)."""
     from ..design import analyze_drive_loops
 
     drive = analyze_drive_loops(design, study.plant(), hold_pose(study, float(runs["continuous"].t[-1])),
@@ -496,11 +505,16 @@ def _analyse_and_write(study, out_dir, design, runs, timings, table_runs, t_tabl
     _stage(progress, "figures and report", 0.8)
     t0 = time.perf_counter()
     with atomic_directory(out_dir, force=force, command=command) as tmp:
-        files = []
-        for name in runs:
-            runs[name].to_csv(tmp / f"timeseries_{name}.csv")
-            files.append(f"timeseries_{name}.csv")
-        files += _write_figures(tmp, study, design, runs, drive)
+        from ..sweep.points import start_call
+
+        # the time series are written by a forked process (``workers=0``: this one, after the figures)
+        # while this one draws the figures: the CSV files are not on the figures' path
+        series = start_call(_write_time_series, tmp, runs, workers=0 if workers == 0 else 1)
+        try:
+            files = _write_figures(tmp, study, design, runs, drive)
+            files += series.result()
+        finally:
+            series.cancel()   # only does something when the figures failed
         timings["figures_and_report"] = time.perf_counter() - t0
         from .inductance import FIGURE_FILE, add_to_report, inductance_section, insert_section
         t0 = time.perf_counter()
