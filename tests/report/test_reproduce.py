@@ -91,10 +91,11 @@ def test_the_table_made_in_this_process_is_the_table_of_the_workers(result, tmp_
     # --workers 0: the perturbation table's runs in this process, after the figures; the same cells
     here = rp.reproduce(out_dir=tmp_path / "out", duration=DURATION, long_duration=LONG, workers=0)
     assert here.sensitivity == result.sensitivity and len(here.sensitivity.cells) == 60
-    # the CSV files, written by a forked process in the default run and by this one here, byte for byte
-    for name in rp.RUN_NAMES:
-        csv_name = f"timeseries_{name}.csv"
-        assert (here.out_dir / csv_name).read_bytes() == (result.out_dir / csv_name).read_bytes(), csv_name
+    # the CSV files and two of the figures, written by a forked process in the default run and by this
+    # one here, and the other figures: byte for byte
+    for name in [f"timeseries_{n}.csv" for n in rp.RUN_NAMES] + list(rp.FIGURE_FILES):
+        assert (here.out_dir / name).read_bytes() == (result.out_dir / name).read_bytes(), name
+    assert set(rp._FORKED_FIGURES) <= set(rp.FIGURE_FILES)
     with pytest.raises(ValueError, match="workers must be an integer >= 0"):
         rp.reproduce(out_dir=tmp_path / "bad", workers=-1)
     assert not (tmp_path / "bad").exists()

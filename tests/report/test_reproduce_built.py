@@ -201,3 +201,20 @@ def test_write_figures_set_and_titles(tmp_path, monkeypatch, study):
     axes = saved[tmp_path / "fig14_long_horizon.png"].axes
     assert axes[0].get_title() == "Tustin, 1 s (dashed: the paper's 0.5 s)"
     assert [ax.get_title() for ax in axes if ax.get_title()][1] == "prewarped Tustin, 1 s (dashed: the paper's 0.5 s)"
+
+
+def test_write_figures_only_and_skip_split_the_set(tmp_path, monkeypatch, study):
+    # the forked process draws _FORKED_FIGURES, this one the others: together every figure, each once
+    from dfl.design import run_design
+
+    design = run_design()
+    runs = {"continuous": make_run(0.5, kind="continuous"), "digital_tustin": make_run(0.5, error=1e-3),
+            "digital_prewarp": make_run(0.5, error=1e-3, method="prewarp"),
+            "digital_tustin_long": make_run(1.0, error=1e-3), "digital_prewarp_long": make_run(1.0, method="prewarp")}
+    saved = []
+    monkeypatch.setattr(rp.simfig, "save_figure", lambda fig, path: saved.append(path.name))
+    every = rp._write_figures(tmp_path, study, design, runs)
+    saved.clear()
+    here = rp._write_figures(tmp_path, study, design, runs, skip=rp._FORKED_FIGURES)
+    forked = rp._write_figures(tmp_path, study, design, runs, only=rp._FORKED_FIGURES)
+    assert sorted(here + forked) == sorted(every) == sorted(saved) and set(forked) == set(rp._FORKED_FIGURES)

@@ -384,12 +384,19 @@ def _figure_builders(study, design, runs, drive=()) -> dict:
     return figs
 
 
-def _write_figures(directory: Path, study, design, runs, drive=()) -> list[str]:
-    """Build and save the figures of :func:`_figure_builders` in ``directory``, one at a time; their names."""
+#: The figures that the forked process writing the CSV files draws too (the costliest two,
+#: ``benchmarks/bench_figures.py``), while this process draws the others.
+_FORKED_FIGURES = ("fig14_long_horizon.png", "fig06_closed_loop_bode.png")
+
+
+def _write_figures(directory: Path, study, design, runs, drive=(), *, only=None, skip=()) -> list[str]:
+    """Build and save the figures of :func:`_figure_builders` in ``directory``, one at a time (those in
+    ``only``, default all, but not those in ``skip``); their names."""
     figs = _figure_builders(study, design, runs, drive)
-    for name, build in figs.items():
-        simfig.save_figure(build(), directory / name)
-    return list(figs)
+    names = [name for name in figs if (only is None or name in only) and name not in skip]
+    for name in names:
+        simfig.save_figure(figs[name](), directory / name)
+    return names
 
 
 def reproduce(study=None, out_dir="out", *, duration: float | None = None, backend: str = "compiled",
@@ -424,9 +431,9 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
     workers : int or None
         Worker processes of the perturbation table (forked; default one per core): its
         runs go on there while this process makes the other runs, the figures and the
-        inductance section; one more forked process writes the CSV files while this one
-        draws the figures. 0: they run in this process, at the end. The table and the files
-        are the same.
+        inductance section; one more forked process writes the CSV files and draws two of
+        the figures while this one draws the others. 0: they run in this process, at the
+        end. The table and the files are the same.
 
     Returns
     -------
@@ -484,11 +491,19 @@ def _write_time_series(directory: Path, runs) -> list[str]:
     return [f"timeseries_{name}.csv" for name in runs]
 
 
+def _write_forked_part(directory: Path, study, design, runs, drive) -> list[str]:
+    """What the forked process of :func:`_analyse_and_write` writes: the CSV files, then the figures of
+    :data:`_FORKED_FIGURES`; their names."""
+    return _write_time_series(directory, runs) + _write_figures(directory, study, design, runs, drive,
+                                                                only=_FORKED_FIGURES)
+
+
 def _analyse_and_write(study, out_dir, design, runs, timings, table_runs, t_table, *, duration, progress, force,
                        command, inductance_runs=None, workers: int | None = None) -> ReproduceResult:
     """Everything of :func:`reproduce` after the paper's runs: verdicts, claims, figures, the inductance
     section (its data from ``inductance_runs`` when under way), the perturbation table (``table_runs``
-    under way since ``t_table``), the files (the CSV files from a forked process unless ``workers == 0``)."""
+    under way since ``t_table``), the files (the CSV files and :data:`_FORKED_FIGURES` from a forked process
+    unless ``workers == 0``)."""
     from ..design import analyze_drive_loops
 
     drive = analyze_drive_loops(design, study.plant(), hold_pose(study, float(runs["continuous"].t[-1])),
@@ -505,16 +520,18 @@ def _analyse_and_write(study, out_dir, design, runs, timings, table_runs, t_tabl
     _stage(progress, "figures and report", 0.8)
     t0 = time.perf_counter()
     with atomic_directory(out_dir, force=force, command=command) as tmp:
+        import matplotlib.figure  # noqa: F401  (imported once, before the fork: the forked process has it)
+
         from ..sweep.points import start_call
 
-        # the time series are written by a forked process (``workers=0``: this one, after the figures)
-        # while this one draws the figures: the CSV files are not on the figures' path
-        series = start_call(_write_time_series, tmp, runs, workers=0 if workers == 0 else 1)
+        # a forked process writes the time series and draws the costliest figures (``workers=0``: this
+        # process, after the others) while this one draws the others
+        forked = start_call(_write_forked_part, tmp, study, design, runs, drive, workers=0 if workers == 0 else 1)
         try:
-            files = _write_figures(tmp, study, design, runs, drive)
-            files += series.result()
+            files = _write_figures(tmp, study, design, runs, drive, skip=_FORKED_FIGURES)
+            files += forked.result()
         finally:
-            series.cancel()   # only does something when the figures failed
+            forked.cancel()   # only does something when a figure failed here
         timings["figures_and_report"] = time.perf_counter() - t0
         from .inductance import FIGURE_FILE, add_to_report, inductance_section, insert_section
         t0 = time.perf_counter()
