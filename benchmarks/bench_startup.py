@@ -10,7 +10,8 @@ nothing is warm that a user's first command would not find warm:
 * the two-process compile of a cold ``dfl reproduce`` (the precompile child and the
   handshake of :mod:`dfl.simulate._precompile`): CPU time of each process;
 * ``dfl reproduce`` cold (empty numba cache) and then warm (the cache the cold run
-  wrote), wall time of the whole command.
+  wrote), wall time of the whole command, and of the warm run's figure stage
+  (``figures_and_report`` of its ``summary.json``).
 
 Every figure is printed as wall time and as CPU time (user + system of the process and
 its children, from ``getrusage``). On a loaded machine wall time is inflated by the
@@ -24,6 +25,7 @@ The machine is shared and noisy: compare figures from one run.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import resource
 import statistics
@@ -135,6 +137,9 @@ def main(argv=None) -> None:
             hot = run(dfl + ["reproduce", "--out", str(Path(tmp) / "warm")], environment(cache))
             print(f"{'dfl reproduce, cold cache':34s}: {cold[0]:6.2f} s wall, {cold[1]:6.2f} s CPU (both processes)")
             print(f"{'dfl reproduce, warm cache':34s}: {hot[0]:6.2f} s wall, {hot[1]:6.2f} s CPU")
+            stages = json.loads((Path(tmp) / "warm" / "summary.json").read_text())["timings_s"]
+            print(f"{'  of it: CSV files and figures':34s}: {stages['figures_and_report']:6.2f} s wall "
+                  "(summary.json timings_s; per figure: benchmarks/bench_figures.py)")
             print(f"{'cold / warm (wall)':34s}: {cold[0] / hot[0]:6.2f}x")
 
 
