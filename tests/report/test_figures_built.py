@@ -354,3 +354,20 @@ def test_save_figure_measures_each_text_once(tmp_path, monkeypatch):
     measured.clear()
     rf.save_figure(rf.plot_output(run), tmp_path / "once.png")
     assert by_savefig and sorted(measured) == by_savefig
+
+
+@pytest.mark.parametrize("rc", ["figure.autolayout", "figure.constrained_layout.use"])
+def test_save_figure_keeps_its_layout_under_a_layout_rcparam(tmp_path, rc):
+    # with a layout switched on in the rcParams the figure is still laid out once, by its own engine
+    import matplotlib
+    from PIL import Image
+
+    run = make_run(0.3, error=1e-3, n=2)
+    with matplotlib.rc_context({rc: True}):
+        fig, reference = rf.plot_output(run), rf.plot_output(run)
+        events = _draws(fig)
+        rf.save_figure(fig, tmp_path / "once.png")
+        reference.savefig(tmp_path / "savefig.png", dpi=110)
+    assert len(events) == 1
+    with Image.open(tmp_path / "once.png") as a, Image.open(tmp_path / "savefig.png") as b:
+        assert np.array_equal(np.asarray(a), np.asarray(b))

@@ -294,7 +294,7 @@ def save_figure(fig: Figure, path, dpi: int = 110) -> None:
     output) to run the engine, once to render. Here the engine (constrained layout) runs
     alone, at the saved resolution and with the renderer the PNG is drawn with, then the
     figure is saved without it: the same pixels for half the drawing. The figure keeps
-    its layout engine and dpi.
+    its layout engine, dpi and canvas.
 
     Parameters
     ----------
@@ -304,6 +304,7 @@ def save_figure(fig: Figure, path, dpi: int = 110) -> None:
     dpi : int
         Resolution, pixels per inch.
     """
+    from matplotlib import rc_context
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     engine = fig.get_layout_engine()
@@ -320,7 +321,9 @@ def save_figure(fig: Figure, path, dpi: int = 110) -> None:
             engine.execute(fig)   # what Figure.draw does first when it has a layout engine
         except ValueError:        # as Figure.draw: a layout that does not fit is left as it is
             pass
-        fig.set_layout_engine(None)
+        # no engine (None would be the rcParams' figure.autolayout or constrained_layout.use one)
+        with rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
+            fig.set_layout_engine(None)
         fig.savefig(path, dpi=dpi)
     finally:
         fig.set_layout_engine(engine)
