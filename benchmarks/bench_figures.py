@@ -3,7 +3,7 @@
 The scenario (design, the six runs of the paper at 2 s and 10 s, the drive-loop
 analysis and the inductance section's data) is computed once; then the 12 figures of
 ``dfl reproduce`` (``fig03`` ... ``fig15``) are built and saved as PNG ``--repeats``
-times, as :func:`dfl.report.reproduce._write_figures` and
+times, as :func:`dfl.report.reproduce_figures._write_figures` and
 :func:`dfl.report.inductance.add_to_report` do. Printed per figure: CPU time to build
 it (the :class:`matplotlib.figure.Figure`), CPU time to save it (layout, drawing, PNG),
 medians over the repeats, and how many times it was drawn (``draw_event`` callbacks);
@@ -49,8 +49,8 @@ def main(argv=None) -> None:
     ap.add_argument("--plain-savefig", action="store_true", help="save with Figure.savefig (two draws per figure)")
     args = ap.parse_args(argv)
     from dfl.report import figures as simfig
-    from dfl.report import reproduce as rp
     from dfl.report.inductance import FIGURE_FILE, inductance_figure
+    from dfl.report.reproduce_figures import _figure_builders
 
     study, design, runs, drive, inductance = scenario()
     save = simfig.save_figure
@@ -71,7 +71,7 @@ def main(argv=None) -> None:
         save_s.setdefault(name, []).append(time.process_time() - c0)
         draws[name] = count[0]
 
-    builders = rp._figure_builders(study, design, runs, drive)
+    builders = _figure_builders(study, design, runs, drive)
     builders[FIGURE_FILE] = lambda: inductance_figure(inductance)
     with tempfile.TemporaryDirectory(prefix="dfl-bench-figures-") as tmp:
         for _ in range(args.repeats):

@@ -117,9 +117,11 @@ TESTS = {
     "src/dfl/report/design_figures.py": ["tests/report/test_design_figures.py",
                                          "tests/report/test_figure_readability.py",
                                          "-k", "not captions_say and not long_horizon_caption"],
-    # the helpers (summary.json's assembly, write_run, the figure set) on synthetic runs; reproduce() itself
+    # the helpers (summary.json's assembly, write_run) on synthetic runs; reproduce() itself
     # and run_paper_scenario need the slow tests of test_reproduce.py
     "src/dfl/report/reproduce.py": ["tests/report/test_reproduce_built.py"],
+    # the figure set (which figures, their titles, the forked process's share) on synthetic runs
+    "src/dfl/report/reproduce_figures.py": ["tests/report/test_reproduce_built.py"],
     # a hand-written page, not a reproduce run (needs Chromium: without one the check is skipped)
     "src/dfl/report/browser.py": ["tests/report/test_browser.py"],
     # the sweep's table cells and sentences on hand-built summaries (tests/sweep runs a sweep)
@@ -173,8 +175,8 @@ TARGETS = [
     ("report/figures", "src/dfl/report/figures.py", None),
     ("report/design_figures", "src/dfl/report/design_figures.py", None),
     ("report/reproduce helpers", "src/dfl/report/reproduce.py",
-     r"^(_jsonable|_summary_dict|hold_pose|run_verdict|_stage|write_run|_write_figures|_z_plane_with_drive"
-     r"|ReproduceResult\.summary_dict)$"),
+     r"^(_jsonable|_summary_dict|hold_pose|run_verdict|_stage|write_run|ReproduceResult\.summary_dict)$"),
+    ("report/reproduce_figures", "src/dfl/report/reproduce_figures.py", None),
     ("study/schema", "src/dfl/study/schema.py", None),
     ("study/fields", "src/dfl/study/fields.py", None),
     ("study/checks", "src/dfl/study/checks.py", None),

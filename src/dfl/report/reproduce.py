@@ -33,18 +33,14 @@ from . import figures as simfig
 from .claims import evaluate_claims, format_report
 from .captions import inductance_caption
 from .html import REPORT_HTML, report_metadata, write_report_html
-from .scenario import FIGURE_FILES, hold_pose  # defined there (the captions and the page use them too)
+from .reproduce_figures import _FORKED_FIGURES, _write_figures, _write_forked_part
+# defined in scenario (the captions and the page use them too), importable from here as before
+from .scenario import FIGURE_FILES, LONG_RUN_NAMES, PAPER_RUN_NAMES, RUN_NAMES, hold_pose
 
 __all__ = ["RUN_NAMES", "PAPER_RUN_NAMES", "LONG_RUN_NAMES", "LONG_DURATION_S", "FIGURE_FILES", "ReproduceResult",
            "reproduce", "run_paper_scenario", "check_horizons", "hold_pose", "write_run",
            "start_digital_precompile"]
 
-#: Names of the runs at the paper's horizon, as used in ``summary.json`` and the CSV file names.
-PAPER_RUN_NAMES = ("continuous", "digital_tustin", "digital_prewarp")
-#: The same runs over the long horizon (``--long-duration``).
-LONG_RUN_NAMES = ("continuous_long", "digital_tustin_long", "digital_prewarp_long")
-#: Every run :func:`reproduce` writes.
-RUN_NAMES = PAPER_RUN_NAMES + LONG_RUN_NAMES
 #: Default long horizon, s: five times the paper's 2 s.
 LONG_DURATION_S = 10.0
 
@@ -346,59 +342,6 @@ def _summary_dict(design, runs, claims, timings, drive=(), sensitivity=None, ver
     })
 
 
-def _z_plane_with_drive(design, drive):
-    """Fig. 13 plus the poles of the Tustin loop on the electrically driven arm, with a zoom around z = -1."""
-    from .design_figures import plot_z_plane
-
-    return plot_z_plane(design, methods=("tustin",), drive=drive)
-
-
-def _figure_builders(study, design, runs, drive=()) -> dict:
-    """The figures of :func:`reproduce`: file name -> function of no argument that builds the Figure."""
-    from .design_figures import plot_closed_loop_bode
-
-    cont, tustin, prewarp = (runs[n] for n in PAPER_RUN_NAMES)
-    V_max = study.plant().motors.V_max
-    t_plot = np.linspace(0.0, float(cont.t[-1]), 801)
-    figs = {
-        "fig03_desired_trajectory.png": lambda: simfig.plot_desired_trajectory(study.trajectory(), t_plot),
-        "fig04_tracking_error_continuous.png": lambda: simfig.plot_tracking_error(
-            cont, "Tracking error, continuous loop"),
-        "fig05_output_continuous.png": lambda: simfig.plot_output(cont, "Output trajectory, continuous loop"),
-        "fig06_closed_loop_bode.png": lambda: plot_closed_loop_bode(design),
-        "fig07_output_digital.png": lambda: simfig.plot_output(
-            tustin, f"Output trajectory, digital loop (Tustin, Ts = {tustin.Ts:g} s)"),
-        "fig08_tracking_error_digital.png": lambda: simfig.plot_tracking_error(
-            tustin, f"Tracking error, digital loop (Tustin, Ts = {tustin.Ts:g} s)"),
-        "fig09_motor_voltages.png": lambda: simfig.plot_motor_voltages(
-            tustin, V_max, "Motor voltages, digital loop (Tustin)"),
-        "fig10_load_torques.png": lambda: simfig.plot_load_torques(tustin, "Load torques, digital loop (Tustin)"),
-        "fig11_tracking_error_prewarp.png": lambda: simfig.plot_tracking_error(
-            prewarp, f"Tracking error, digital loop (prewarped Tustin, w = {design.spec.prewarp_rad_s:g} rad/s)"),
-        "fig13_z_plane.png": lambda: _z_plane_with_drive(design, drive),
-    }
-    if "digital_tustin_long" in runs and "digital_prewarp_long" in runs:
-        figs["fig14_long_horizon.png"] = lambda: simfig.plot_long_horizon(
-            {"Tustin": runs["digital_tustin_long"], "prewarped Tustin": runs["digital_prewarp_long"]}, V_max,
-            paper_horizon_s=float(cont.t[-1]))
-    return figs
-
-
-#: The figures that the forked process writing the CSV files draws too (the costliest two,
-#: ``benchmarks/bench_figures.py``), while this process draws the others.
-_FORKED_FIGURES = ("fig14_long_horizon.png", "fig06_closed_loop_bode.png")
-
-
-def _write_figures(directory: Path, study, design, runs, drive=(), *, only=None, skip=()) -> list[str]:
-    """Build and save the figures of :func:`_figure_builders` in ``directory``, one at a time (those in
-    ``only``, default all, but not those in ``skip``); their names."""
-    figs = _figure_builders(study, design, runs, drive)
-    names = [name for name in figs if (only is None or name in only) and name not in skip]
-    for name in names:
-        simfig.save_figure(figs[name](), directory / name)
-    return names
-
-
 def reproduce(study=None, out_dir="out", *, duration: float | None = None, backend: str = "compiled",
               progress=None, precompile="auto", force: bool = False, command: str | None = None,
               long_duration: float | None = LONG_DURATION_S, check_joint_limits: bool | None = None,
@@ -482,20 +425,6 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
             job.cancel()      # only does something when a job was not collected (an error)
     _stage(progress, "done", 1.0)
     return result
-
-
-def _write_time_series(directory: Path, runs) -> list[str]:
-    """Each run's ``timeseries_<run>.csv`` in ``directory``; their names."""
-    for name, run in runs.items():
-        run.to_csv(directory / f"timeseries_{name}.csv")
-    return [f"timeseries_{name}.csv" for name in runs]
-
-
-def _write_forked_part(directory: Path, study, design, runs, drive) -> list[str]:
-    """What the forked process of :func:`_analyse_and_write` writes: the CSV files, then the figures of
-    :data:`_FORKED_FIGURES`; their names."""
-    return _write_time_series(directory, runs) + _write_figures(directory, study, design, runs, drive,
-                                                                only=_FORKED_FIGURES)
 
 
 def _analyse_and_write(study, out_dir, design, runs, timings, table_runs, t_table, *, duration, progress, force,

@@ -1,17 +1,24 @@
-"""What the report modules share about ``dfl reproduce``'s scenario: its figures and the hold pose.
+"""What the report modules share about ``dfl reproduce``'s scenario: its runs, figures and the hold pose.
 
 :data:`FIGURE_FILES` names the figures :func:`dfl.report.reproduce.reproduce` writes (the
 captions, the page and ``report.md`` list them in this order); :func:`hold_pose` is where
 the arm holds at the end of a study's run, the pose of the drive-loop analysis
-(:mod:`dfl.report.reproduce`, :mod:`dfl.report.inductance`, ``dfl sweep``). Both are
-importable from :mod:`dfl.report.reproduce` too, where they were defined before.
+(:mod:`dfl.report.reproduce`, :mod:`dfl.report.inductance`, ``dfl sweep``); :data:`RUN_NAMES`
+the runs. All are importable from :mod:`dfl.report.reproduce` too, where they were defined before.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["FIGURE_FILES", "hold_pose"]
+__all__ = ["FIGURE_FILES", "hold_pose", "PAPER_RUN_NAMES", "LONG_RUN_NAMES", "RUN_NAMES"]
+
+#: Names of the runs at the paper's horizon, as used in ``summary.json`` and the CSV file names.
+PAPER_RUN_NAMES = ("continuous", "digital_tustin", "digital_prewarp")
+#: The same runs over the long horizon (``--long-duration``).
+LONG_RUN_NAMES = ("continuous_long", "digital_tustin_long", "digital_prewarp_long")
+#: Every run :func:`dfl.report.reproduce.reproduce` writes.
+RUN_NAMES = PAPER_RUN_NAMES + LONG_RUN_NAMES
 
 #: Figure files written by :func:`dfl.report.reproduce.reproduce`, with what each shows.
 FIGURE_FILES = {
