@@ -218,3 +218,23 @@ def test_write_figures_only_and_skip_split_the_set(tmp_path, monkeypatch, study)
     here = rp._write_figures(tmp_path, study, design, runs, skip=rp._FORKED_FIGURES)
     forked = rp._write_figures(tmp_path, study, design, runs, only=rp._FORKED_FIGURES)
     assert sorted(here + forked) == sorted(every) == sorted(saved) and set(forked) == set(rp._FORKED_FIGURES)
+
+
+def test_forked_part_writes_every_time_series_then_its_figures(tmp_path, monkeypatch, study):
+    # what the forked process writes: each run's CSV file (as the run writes it) and _FORKED_FIGURES
+    from dfl.design import run_design
+    from dfl.report import reproduce_figures as rf
+
+    runs = {"continuous": make_run(0.5, kind="continuous"), "digital_tustin": make_run(0.5, error=1e-3),
+            "digital_prewarp": make_run(0.5, error=1e-3, method="prewarp"),
+            "digital_tustin_long": make_run(1.0, error=1e-3), "digital_prewarp_long": make_run(1.0, method="prewarp")}
+    saved = []
+    monkeypatch.setattr(rp.simfig, "save_figure", lambda fig, path: saved.append(path))
+    (tmp_path / "alone").mkdir()
+    names = rf._write_forked_part(tmp_path, study, run_design(), runs, ())
+    assert names[:len(runs)] == [f"timeseries_{n}.csv" for n in runs]
+    assert sorted(names[len(runs):]) == sorted(rf._FORKED_FIGURES)
+    assert saved == [tmp_path / n for n in names[len(runs):]]
+    for name, run in runs.items():
+        run.to_csv(tmp_path / "alone" / "a.csv")
+        assert (tmp_path / f"timeseries_{name}.csv").read_bytes() == (tmp_path / "alone" / "a.csv").read_bytes()
