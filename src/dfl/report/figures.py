@@ -7,8 +7,12 @@ labelled with units, one line per joint with a legend.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from matplotlib.figure import Figure
+
+if TYPE_CHECKING:   # imported where a figure is made: the helpers (captions, reproduce) do without matplotlib
+    from matplotlib.figure import Figure
 
 __all__ = ["plot_desired_trajectory", "plot_tracking_error", "plot_output", "plot_motor_voltages",
            "plot_load_torques", "plot_long_horizon", "save_figure", "coinciding_joints", "describe_coinciding",
@@ -132,6 +136,8 @@ def _grid(ax, which: str = "major") -> None:
 
 
 def _figure(rows=1, height=3.4):
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(7.5, height * rows), layout="constrained")
     axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
     for ax in axes:
@@ -253,6 +259,8 @@ def plot_long_horizon(runs: dict, V_max=None, paper_horizon_s: float | None = No
     paper_horizon_s : float, optional
         The paper's simulated time, s.
     """
+    from matplotlib.figure import Figure
+
     cols = max(1, len(runs))
     fig = Figure(figsize=(6.0 * cols, 6.4), layout="constrained")
     axes = fig.subplots(2, cols, sharex=True, squeeze=False)
@@ -280,5 +288,44 @@ def plot_long_horizon(runs: dict, V_max=None, paper_horizon_s: float | None = No
 
 
 def save_figure(fig: Figure, path, dpi: int = 110) -> None:
-    """Save ``fig`` as PNG at ``path``."""
-    fig.savefig(path, dpi=dpi)
+    """Save ``fig`` as PNG at ``path``, drawing it once.
+
+    ``Figure.savefig`` of a figure with a layout engine draws it twice: once (without
+    output) to run the engine, once to render. Here the engine (constrained layout) runs
+    alone, at the saved resolution and with the renderer the PNG is drawn with, then the
+    figure is saved without it: the same pixels for half the drawing. The figure keeps
+    its layout engine, dpi and canvas.
+
+    Parameters
+    ----------
+    fig : Figure
+    path : str or Path
+        The PNG file.
+    dpi : int
+        Resolution, pixels per inch.
+    """
+    from matplotlib import rc_context
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    engine = fig.get_layout_engine()
+    if engine is None or not fig.axes:
+        fig.savefig(path, dpi=dpi)
+        return
+    dpi_before, canvas_before = fig.dpi, fig.canvas
+    try:
+        # one Agg canvas for the layout and the PNG: one renderer, so the text sizes measured
+        # for the layout are found in its cache when the PNG is drawn
+        FigureCanvasAgg(fig)
+        fig.dpi = dpi
+        try:
+            engine.execute(fig)   # what Figure.draw does first when it has a layout engine
+        except ValueError:        # as Figure.draw: a layout that does not fit is left as it is
+            pass
+        # no engine (None would be the rcParams' figure.autolayout or constrained_layout.use one)
+        with rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
+            fig.set_layout_engine(None)
+        fig.savefig(path, dpi=dpi)
+    finally:
+        fig.set_layout_engine(engine)
+        fig.dpi = dpi_before
+        fig.set_canvas(canvas_before)

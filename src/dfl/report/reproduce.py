@@ -33,18 +33,14 @@ from . import figures as simfig
 from .claims import evaluate_claims, format_report
 from .captions import inductance_caption
 from .html import REPORT_HTML, report_metadata, write_report_html
-from .scenario import FIGURE_FILES, hold_pose  # defined there (the captions and the page use them too)
+from .reproduce_figures import _FORKED_FIGURES, _write_figures, _write_forked_part
+# defined in scenario (the captions and the page use them too), importable from here as before
+from .scenario import FIGURE_FILES, LONG_RUN_NAMES, PAPER_RUN_NAMES, RUN_NAMES, hold_pose
 
 __all__ = ["RUN_NAMES", "PAPER_RUN_NAMES", "LONG_RUN_NAMES", "LONG_DURATION_S", "FIGURE_FILES", "ReproduceResult",
            "reproduce", "run_paper_scenario", "check_horizons", "hold_pose", "write_run",
            "start_digital_precompile"]
 
-#: Names of the runs at the paper's horizon, as used in ``summary.json`` and the CSV file names.
-PAPER_RUN_NAMES = ("continuous", "digital_tustin", "digital_prewarp")
-#: The same runs over the long horizon (``--long-duration``).
-LONG_RUN_NAMES = ("continuous_long", "digital_tustin_long", "digital_prewarp_long")
-#: Every run :func:`reproduce` writes.
-RUN_NAMES = PAPER_RUN_NAMES + LONG_RUN_NAMES
 #: Default long horizon, s: five times the paper's 2 s.
 LONG_DURATION_S = 10.0
 
@@ -346,43 +342,6 @@ def _summary_dict(design, runs, claims, timings, drive=(), sensitivity=None, ver
     })
 
 
-def _z_plane_with_drive(design, drive):
-    """Fig. 13 plus the poles of the Tustin loop on the electrically driven arm, with a zoom around z = -1."""
-    from .design_figures import plot_z_plane
-
-    return plot_z_plane(design, methods=("tustin",), drive=drive)
-
-
-def _write_figures(directory: Path, study, design, runs, drive=()) -> list[str]:
-    from .design_figures import plot_closed_loop_bode
-
-    cont, tustin, prewarp = (runs[n] for n in PAPER_RUN_NAMES)
-    V_max = study.plant().motors.V_max
-    t_plot = np.linspace(0.0, float(cont.t[-1]), 801)
-    figs = {
-        "fig03_desired_trajectory.png": simfig.plot_desired_trajectory(study.trajectory(), t_plot),
-        "fig04_tracking_error_continuous.png": simfig.plot_tracking_error(cont, "Tracking error, continuous loop"),
-        "fig05_output_continuous.png": simfig.plot_output(cont, "Output trajectory, continuous loop"),
-        "fig06_closed_loop_bode.png": plot_closed_loop_bode(design),
-        "fig07_output_digital.png": simfig.plot_output(
-            tustin, f"Output trajectory, digital loop (Tustin, Ts = {tustin.Ts:g} s)"),
-        "fig08_tracking_error_digital.png": simfig.plot_tracking_error(
-            tustin, f"Tracking error, digital loop (Tustin, Ts = {tustin.Ts:g} s)"),
-        "fig09_motor_voltages.png": simfig.plot_motor_voltages(tustin, V_max, "Motor voltages, digital loop (Tustin)"),
-        "fig10_load_torques.png": simfig.plot_load_torques(tustin, "Load torques, digital loop (Tustin)"),
-        "fig11_tracking_error_prewarp.png": simfig.plot_tracking_error(
-            prewarp, f"Tracking error, digital loop (prewarped Tustin, w = {design.spec.prewarp_rad_s:g} rad/s)"),
-        "fig13_z_plane.png": _z_plane_with_drive(design, drive),
-    }
-    if "digital_tustin_long" in runs and "digital_prewarp_long" in runs:
-        figs["fig14_long_horizon.png"] = simfig.plot_long_horizon(
-            {"Tustin": runs["digital_tustin_long"], "prewarped Tustin": runs["digital_prewarp_long"]}, V_max,
-            paper_horizon_s=float(cont.t[-1]))
-    for name, fig in figs.items():
-        simfig.save_figure(fig, directory / name)
-    return list(figs)
-
-
 def reproduce(study=None, out_dir="out", *, duration: float | None = None, backend: str = "compiled",
               progress=None, precompile="auto", force: bool = False, command: str | None = None,
               long_duration: float | None = LONG_DURATION_S, check_joint_limits: bool | None = None,
@@ -415,7 +374,9 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
     workers : int or None
         Worker processes of the perturbation table (forked; default one per core): its
         runs go on there while this process makes the other runs, the figures and the
-        inductance section. 0: they run in this process, at the end. The table is the same.
+        inductance section; one more forked process writes the CSV files and draws two of
+        the figures while this one draws the others. 0: they run in this process, at the
+        end. The table and the files are the same.
 
     Returns
     -------
@@ -458,7 +419,7 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
         table_runs, t_table = table[0] if table else (None, time.perf_counter())
         result = _analyse_and_write(study, out_dir, design, runs, timings, table_runs, t_table, duration=duration,
                                     progress=progress, force=force, command=command,
-                                    inductance_runs=table[1] if table else None)
+                                    inductance_runs=table[1] if table else None, workers=workers)
     finally:
         for job in ([table[0][0], table[1]] if table else []):
             job.cancel()      # only does something when a job was not collected (an error)
@@ -467,10 +428,11 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
 
 
 def _analyse_and_write(study, out_dir, design, runs, timings, table_runs, t_table, *, duration, progress, force,
-                       command, inductance_runs=None) -> ReproduceResult:
+                       command, inductance_runs=None, workers: int | None = None) -> ReproduceResult:
     """Everything of :func:`reproduce` after the paper's runs: verdicts, claims, figures, the inductance
     section (its data from ``inductance_runs`` when under way), the perturbation table (``table_runs``
-    under way since ``t_table``), the files."""
+    under way since ``t_table``), the files (the CSV files and :data:`_FORKED_FIGURES` from a forked process
+    unless ``workers == 0``)."""
     from ..design import analyze_drive_loops
 
     drive = analyze_drive_loops(design, study.plant(), hold_pose(study, float(runs["continuous"].t[-1])),
@@ -487,11 +449,18 @@ def _analyse_and_write(study, out_dir, design, runs, timings, table_runs, t_tabl
     _stage(progress, "figures and report", 0.8)
     t0 = time.perf_counter()
     with atomic_directory(out_dir, force=force, command=command) as tmp:
-        files = []
-        for name in runs:
-            runs[name].to_csv(tmp / f"timeseries_{name}.csv")
-            files.append(f"timeseries_{name}.csv")
-        files += _write_figures(tmp, study, design, runs, drive)
+        import matplotlib.figure  # noqa: F401  (imported once, before the fork: the forked process has it)
+
+        from ..sweep.points import start_call
+
+        # a forked process writes the time series and draws the costliest figures (``workers=0``: this
+        # process, after the others) while this one draws the others
+        forked = start_call(_write_forked_part, tmp, study, design, runs, drive, workers=0 if workers == 0 else 1)
+        try:
+            files = _write_figures(tmp, study, design, runs, drive, skip=_FORKED_FIGURES)
+            files += forked.result()
+        finally:
+            forked.cancel()   # only does something when a figure failed here
         timings["figures_and_report"] = time.perf_counter() - t0
         from .inductance import FIGURE_FILE, add_to_report, inductance_section, insert_section
         t0 = time.perf_counter()
