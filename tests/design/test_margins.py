@@ -271,13 +271,15 @@ _CROWDED_DEN = [1.0, 4.718475205122368, 9.15726238641859, 9.332844818193335, 5.2
                 1.5373376995420687, 0.18162014373863225]
 
 
-def _horner_error(p, z):
-    """Running error bound of Horner's rule for p(z), |z| = 1, relative to |p(z)|:
-    4 eps sum_k |b_k| over the partial sums b_k (a complex multiply-add rounds by < 4 eps)."""
+def _horner_error(p, x):
+    """Running error bound of Horner's rule for p(x), relative to |p(x)|: 4 eps mu with
+    mu = sum_k |b_k| |x|^(n-k) over the partial sums b_k (a complex multiply rounds by
+    sqrt(2) gamma_2 < 3 eps, the addition after it by eps of its result; for |x| = 1 it is
+    4 eps sum_k |b_k|)."""
     b, mu = 0j, 0.0
     for a in p:
-        b = b * z + a
-        mu += abs(b)
+        b = b * x + a
+        mu = mu * abs(x) + abs(b)
     return 4 * EPS * mu / abs(b)
 
 
@@ -300,3 +302,53 @@ def test_a_gain_crossover_among_poles_crowding_z_minus_1_matches_the_exact_one()
     assert m.crossover_rad_s == pytest.approx(th / Ts, rel=0, abs=d_th / Ts)
     assert m.phase_margin_deg == pytest.approx(pm, abs=d_pm)
     assert m.delay_margin_s == pytest.approx(np.radians(pm) / (th / Ts), rel=1e-6)
+
+
+# ('rand', 256) of tools/margins_loops.py: poles 0.97, 0.92, 0.82, 0.35, 0.35, 0.15; its gain crossover
+# at 0.267 rad lies where the z form has lost digits to the three poles near 1 and the w form not
+_NEAR_ONE_NUM = [-0.00025315715502330377, -0.003769194373025752, -0.010374256797921734, 0.01786704627863859,
+                 0.023666160496221826, -0.014563668041241144, -0.014764022128513474]
+_NEAR_ONE_DEN = [1.0, -3.55226457488502, 4.94855724457054, -3.412670036636099, 1.21026846093496,
+                 -0.2067068218380615, 0.012967541650405345]
+
+
+def _w_form_error(p, th):
+    """Error bound of p(e^{j theta}) evaluated as q(w), w = expm1(j theta), q the computed Taylor
+    coefficients at 1, relative to |p|: Horner's running bound at w, plus q's own error against
+    the exact Taylor coefficients of the float p (rationals), plus the rounding of w (2 eps |w| |p'|)."""
+    p = [float(x) for x in p]
+    q, exact = _taylor_at_one(p), [Fraction(x) for x in p]
+    for k in range(len(exact), 1, -1):  # exact synthetic divisions by z - 1
+        for i in range(1, k):
+            exact[i] += exact[i - 1]
+    w = np.expm1(1j * th)
+    n = len(p) - 1
+    dq = sum(abs(float(Fraction(float(a)) - e)) * abs(w) ** (n - i) for i, (a, e) in enumerate(zip(q, exact)))
+    value = abs(np.polyval(p, np.exp(1j * th)))
+    dw = 2 * EPS * abs(w) * abs(np.polyval(np.polyder(p), np.exp(1j * th)))
+    return _horner_error(q, w) + (dq + dw) / value
+
+
+def test_a_gain_crossover_beside_poles_near_one_is_as_accurate_as_the_better_form_allows():
+    # where the w form's error bound is 75 times smaller than the z form's, the margins must meet
+    # the w form's: a fixed switch at 0.25 rad evaluated this crossover in z and put the phase
+    # margin 3.2e-12 deg off the exact one (the tolerance here is 1.9e-12 deg)
+    num, den, Ts = _NEAR_ONE_NUM, _NEAR_ONE_DEN, 0.04664175573913527
+    m = discrete_margins(num, den, Ts)
+    th = _exact_gain_crossover(num, den, 0.26, 0.275)
+    z = np.exp(1j * th)
+    rel_z = _horner_error(num, z) + _horner_error(den, z)
+    rel = _w_form_error(num, th) + _w_form_error(den, th)
+    assert rel < rel_z / 50
+    # the polished crossover is where the computed |N|^2 - |D|^2 is 0 up to its own rounding
+    # (5 eps of |D|^2): |L|^2 - 1 is within 2 rel + 5 eps of 0 there (exact slopes), and the
+    # phase margin is off by rel plus its slope times that, plus the rounding of 180 + angle (2 ulp(360))
+    h = 1e-7
+    lp, lm = _exact_loop(num, den, th + h), _exact_loop(num, den, th - h)
+    d_th = (2 * rel + 5 * EPS) / (abs(abs(lp) ** 2 - abs(lm) ** 2) / (2 * h))
+    d_pm = np.degrees(rel + abs(np.angle(lp / lm)) / (2 * h) * d_th) + 2 * np.spacing(360.0)
+    pm = (np.degrees(np.angle(_exact_loop(num, den, th))) + 360.0) % 360.0 - 180.0
+    assert -14 < pm < -13 and d_pm < 2e-12
+    assert m.crossover_rad_s == pytest.approx(th / Ts, rel=0, abs=d_th / Ts)
+    assert m.phase_margin_deg == pytest.approx(pm, abs=d_pm)
+    assert m.delay_margin_s == pytest.approx(np.radians(pm) / (th / Ts), rel=d_pm / abs(pm) + d_th / th)

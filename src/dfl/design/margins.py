@@ -21,9 +21,11 @@ __all__ = ["LoopMargins", "discrete_margins", "POLE_CROSSING_GAIN"]
 #: unit circle is that pole (``|L| -> inf``), not a crossover (see
 #: :func:`discrete_margins`). A loop 120 dB above instability is not a design.
 POLE_CROSSING_GAIN = 1e-6
-#: Below this angle [rad] the loop is evaluated, and its crossovers found, in
-#: ``w = z - 1`` (see :func:`discrete_margins`); |w| < 0.26 there, so the Taylor
-#: coefficients at 1 cost no accuracy.
+#: Below this angle [rad] the crossovers are taken from the roots of the crossover
+#: polynomials in ``w = z - 1`` (see :func:`discrete_margins`), above it from those in
+#: ``z``; |w| < 0.26 there, so the Taylor coefficients at 1 cost no accuracy. The
+#: roots are only starting points: each is polished on ``L`` evaluated by
+#: :func:`_value_on_circle`, which chooses its form per angle.
 _NEAR_ONE_RAD = 0.25
 
 
@@ -87,6 +89,23 @@ def _taylor_at_one(p) -> np.ndarray:
     q = _shift_to_one(p)
     q[np.abs(q) <= len(q) * np.finfo(float).eps * _shift_to_one(np.abs(np.asarray(p, dtype=float)))] = 0.0
     return q
+
+
+def _value_on_circle(p, q, z, w):
+    """``p(z)`` on the unit circle from the form whose Horner error bound is smaller.
+
+    ``q`` are the Taylor coefficients of ``p`` at 1 (:func:`_taylor_at_one`) and
+    ``w = z - 1`` (computed as ``expm1(j theta)``, not as ``z - 1``). Horner's rule
+    evaluates a degree-n polynomial ``sum c_k x^k`` to within ``gamma_2n sum |c_k| |x|^k``,
+    the same factor for both forms: ``sum |p_k|`` in ``z`` (``|z| = 1``) against
+    ``sum |q_k| |w|^k`` in ``w``. The w form wins near ``z = 1``, where ``p`` has lost its
+    value to cancellation (``p(1 + w) ~ w^2`` for a double pole), up to an angle that
+    depends on ``p`` (1.27 rad for the poles 0.97, 0.92, 0.82, 0.35, 0.35, 0.15), the z form
+    everywhere else.
+    """
+    if np.polyval(np.abs(q), abs(w)) < np.sum(np.abs(p)):
+        return np.polyval(q, w)
+    return np.polyval(p, z)
 
 
 def _circle_angles(p, shift: float = 0.0) -> np.ndarray:
@@ -162,18 +181,16 @@ def discrete_margins(num, den, Ts: float) -> LoopMargins:
     circle_poles = circle_poles[np.abs(np.abs(circle_poles) - 1.0) < 1e-6]
 
     # Near z = 1 (the double integrator's poles) the polynomials are evaluated
-    # in w = z - 1 = expm1(j theta) from their Taylor coefficients at 1: p(z)
-    # evaluated directly loses its value (~theta^2 for a double pole) to
-    # cancellation once omega Ts is small, and the roots near 1 of the
-    # crossover polynomials lose theirs the same way.
+    # in w = z - 1 = expm1(j theta) from their Taylor coefficients at 1 wherever
+    # that form's error bound is the smaller (_value_on_circle): p(z) evaluated
+    # directly loses its value (~theta^2 for a double pole) to cancellation once
+    # omega Ts is small, and the roots near 1 of the crossover polynomials lose
+    # theirs the same way.
     NS, DS = _taylor_at_one(N), _taylor_at_one(D)
 
     def ND(theta):
-        if theta < _NEAR_ONE_RAD:
-            w = np.expm1(1j * theta)
-            return np.polyval(NS, w), np.polyval(DS, w)
-        z = np.exp(1j * theta)
-        return np.polyval(N, z), np.polyval(D, z)
+        z, w = np.exp(1j * theta), np.expm1(1j * theta)
+        return _value_on_circle(N, NS, z, w), _value_on_circle(D, DS, z, w)
 
     def L(theta):
         n_, d_ = ND(theta)
