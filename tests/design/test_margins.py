@@ -7,6 +7,7 @@ bracketing root finder on ``L`` evaluated without the margin code's polynomials.
 
 import dataclasses
 from fractions import Fraction
+from math import comb
 
 import numpy as np
 import pytest
@@ -352,3 +353,82 @@ def test_a_gain_crossover_beside_poles_near_one_is_as_accurate_as_the_better_for
     assert m.crossover_rad_s == pytest.approx(th / Ts, rel=0, abs=d_th / Ts)
     assert m.phase_margin_deg == pytest.approx(pm, abs=d_pm)
     assert m.delay_margin_s == pytest.approx(np.radians(pm) / (th / Ts), rel=d_pm / abs(pm) + d_th / th)
+
+
+# ------------------------------------- phase crossovers near z = 1 against an exact reference
+def _z_coefficients(q):
+    """Exact coefficients in z, lowest power first, of sum_k q_k (z - 1)^k (q highest power first)."""
+    q = [Fraction(float(x)) for x in q][::-1]
+    c = [Fraction(0)] * len(q)
+    for k, qk in enumerate(q):
+        for j in range(k + 1):
+            c[j] += qk * comb(k, j) * (-1) ** (k - j)
+    return c
+
+
+def _exact_loop_in_s(qn, qd):
+    """L on the circle as a function of s = sin^2(theta/2), exactly (rationals): with n, d the z
+    coefficients, N conj(D) = sum n_i d_j e^{j (i - j) theta}, whose real part is sum n_i d_j T_|i-j|(c)
+    and imaginary part sin(theta) sum n_i d_j U_(i-j-1)(c), c = cos(theta) = 1 - 2 s (Chebyshev
+    polynomials); |D|^2 likewise. Returns s -> (Im(N conj D)/sin(theta), Re(N conj D), |D|^2)."""
+    n, d = _z_coefficients(qn), _z_coefficients(qd)
+    pairs = [(n[i] * d[j], i - j) for i in range(len(n)) for j in range(len(d)) if n[i] and d[j]]
+    squares = [(d[i] * d[j], i - j) for i in range(len(d)) for j in range(len(d)) if d[i] and d[j]]
+
+    def parts(s):
+        c = 1 - 2 * s
+        T, U = [Fraction(1), c], [Fraction(0), Fraction(1)]  # T_m, U_(m-1)
+        for _ in range(len(n) + len(d)):
+            T.append(2 * c * T[-1] - T[-2])
+            U.append(2 * c * U[-1] - U[-2])
+        im = sum(a * (U[m] if m >= 0 else -U[-m]) for a, m in pairs)
+        return im, sum(a * T[abs(m)] for a, m in pairs), sum(a * T[abs(m)] for a, m in squares)
+    return parts
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_a_phase_crossover_near_one_is_polished_to_the_exact_one(d):
+    # filtered Tustin at Ts = 1e-5 (reduced loop h (z + 1) C(z) / ((z - 1)^2 (z - c) z^d)): the phase
+    # crossover at 0.0063..0.0075 rad is a root of the crossover polynomial in w, among the roots at
+    # w = 0 of the double pole; np.roots alone puts the gain margin 4.7e-12 (d = 2) and 7.9e-12 (d = 3)
+    # off. The reference is exact for the Taylor coefficients the margins evaluate (the float loop's,
+    # its rounding at z = 1 set to 0): bisection of Im(N conj D) = 0 in s = sin^2(theta/2), rationals.
+    Ts = 1e-5
+    a = analyze_loop(discretize_pd(gains_direct(7.69, 4.98, n_joints=1), Ts, "filtered_tustin"), 0, d)
+    m = a.margins
+    num, den = np.asarray(a.reduced_open_loop_num, float), np.asarray(a.reduced_open_loop_den, float)
+    qn, qd = _taylor_at_one(np.concatenate([np.zeros(len(den) - len(num)), num])), _taylor_at_one(den)
+    parts = _exact_loop_in_s(qn, qd)
+    th0 = m.phase_crossover_rad_s * Ts
+    lo, hi = Fraction(float(np.sin(th0 * (1 - 1e-6) / 2) ** 2)), Fraction(float(np.sin(th0 * (1 + 1e-6) / 2) ** 2))
+    f_lo = parts(lo)[0]
+    assert (f_lo > 0) != (parts(hi)[0] > 0)
+    for _ in range(80):  # the bracket shrinks to 2^-80 of 2e-6 relative
+        mid = (lo + hi) / 2
+        f_mid = parts(mid)[0]
+        if (f_mid > 0) == (f_lo > 0):
+            lo, f_lo = mid, f_mid
+        else:
+            hi = mid
+    s = (lo + hi) / 2
+    th = 2 * np.arcsin(np.sqrt(float(s)))
+    _, re, dd = parts(s)
+    k = float(-dd / re)
+
+    def L(t):
+        im_, re_, dd_ = parts(Fraction(float(np.sin(t / 2) ** 2)))
+        return complex(float(re_ / dd_), float(np.sin(t) * im_ / dd_))
+    # the computed L in w = expm1(j theta) is off by at most rel (running bounds of both Horner
+    # evaluations, 7e-15 here, and the rounding of w, 2 eps |w| |p'|/|p|); Im(N conj D) computed from it by
+    # rel + 4 eps of |N| |D|: the polished crossover is within (rel + 4 eps) |L| / |dIm L/dtheta| of
+    # theta (plus its ulp), and the crossing gain off by rel + |dRe L/dtheta| / |L| times that, plus eps
+    w = np.expm1(1j * th)
+    rel = sum(_horner_error(q, w) + 2 * EPS * abs(w) * abs(np.polyval(np.polyder(q), w) / np.polyval(q, w))
+              for q in (qn, qd))
+    h = 1e-6 * th
+    slope = (L(th + h) - L(th - h)) / (2 * h)
+    d_th = (rel + 4 * EPS) * abs(L(th)) / abs(slope.imag) + np.spacing(th)
+    d_k = rel + abs(slope.real) / abs(L(th)) * d_th + EPS
+    assert 4e3 < k < 7e3 and d_k < 5e-13  # a tenth of what np.roots' root alone misses by
+    assert m.gain_margin == pytest.approx(k, rel=d_k, abs=0) and m.gain_margin_upper == m.gain_margin
+    assert m.phase_crossover_rad_s == pytest.approx(th / Ts, rel=0, abs=d_th / Ts)
