@@ -5,18 +5,26 @@ Usage::
     python tools/margins_loops.py save FILE.npy          # the margins of this tree's src
     python tools/margins_loops.py compare FILE.npy       # this tree against a saved run
     python tools/margins_loops.py reference OLD NEW      # both against a long-double reference
+    python tools/margins_loops.py reference OLD NEW --model   # ... of the polynomials the margins model
 
 The loops: 336 PD loops (``analyze_loop``'s reduced loop: 4 discretizations, delays 0-3,
 Ts 1e-5..0.03 s, 3 gain sets) and 300 random loops (real poles in (-1, 1), degree 1-6).
 ``reference`` evaluates ``L`` of each loop whose margins differ in long double (x86: 64-bit
 mantissa) on theta in [0.25, pi], brackets the crossovers on a grid and bisects them, and
 prints the relative error of each differing value in both runs (values whose crossover lies
-below 0.25 rad are not matched and show errors near 1).
+below 0.25 rad are not matched and show errors near 1), then the median and the maximum of the
+matched ones. ``--model`` takes as reference the polynomials the margins evaluate near ``z = 1``:
+the float coefficients with the Taylor coefficients at 1 that are rounding set to 0
+(``_taylor_at_one``: a double integrator multiplied out in floats has poles 1e-8 off ``z = 1``),
+shifted back exactly in rationals, then rounded to long double. Where nothing is set to 0 both
+references are the same polynomial.
 """
 
 from __future__ import annotations
 
 import sys
+from fractions import Fraction
+from math import comb
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from dfl.design import analyze_loop, discrete_margins, discretize_pd, gains_direct, lqr_gains  # noqa: E402
+from dfl.design.margins import _taylor_at_one  # noqa: E402
 
 FIELDS = ("gain_margin", "gain_margin_upper", "gain_margin_lower", "phase_crossover_rad_s",
           "phase_margin_deg", "crossover_rad_s", "delay_margin_s")
@@ -77,6 +86,16 @@ def _L(num, den, th):
     return np.polyval(np.asarray(num, LD), z) / np.polyval(np.asarray(den, LD), z)
 
 
+def _modelled(p) -> np.ndarray:
+    """The z coefficients (long double, highest power first) of sum q_k (z - 1)^k, q = _taylor_at_one(p)."""
+    q = [Fraction(float(x)) for x in _taylor_at_one(np.atleast_1d(np.asarray(p, dtype=float)))][::-1]
+    c = [Fraction(0)] * len(q)
+    for k, qk in enumerate(q):
+        for j in range(k + 1):
+            c[j] += qk * comb(k, j) * (-1) ** (k - j)
+    return np.array([LD(x.numerator) / LD(x.denominator) for x in c[::-1]], dtype=LD)
+
+
 def _roots_of(f, lo: float, hi: float, n: int = 400001):
     th = np.linspace(LD(lo), LD(hi), n, dtype=LD)
     v = f(th)
@@ -91,11 +110,14 @@ def _roots_of(f, lo: float, hi: float, n: int = 400001):
     return (a + b) / 2
 
 
-def reference(a: np.ndarray, b: np.ndarray) -> None:
+def reference(a: np.ndarray, b: np.ndarray, model: bool = False) -> None:
     errs: list[tuple[float, float]] = []
+    names: list[tuple] = []
     items = list(loops())
     for i in np.flatnonzero(np.any((a != b) & ~(np.isnan(a) & np.isnan(b)), axis=1)):
         key, num, den, Ts = items[i]
+        if model:
+            num, den = _modelled(num), _modelled(den)
         ph = _roots_of(lambda t: _L(num, den, t).imag, 0.25, np.pi)
         ks = [float(-1 / v.real) for v in _L(num, den, ph) if v.real < 0]
         gc = [(float(t), float((np.degrees(np.angle(_L(num, den, t))) + 360) % 360 - 180))
@@ -112,11 +134,16 @@ def reference(a: np.ndarray, b: np.ndarray) -> None:
                 continue
             eo, en = abs(a[i, j] - r) / abs(r), abs(b[i, j] - r) / abs(r)
             errs.append((eo, en))
+            names.append((key, field))
             if max(eo, en) > 5e-14:
                 print(" ", key, field, f"error old {eo:.2e} new {en:.2e}")
     o, n = np.array(errs).T
     print(f"values compared {o.size}: old median {np.median(o):.2e}, new median {np.median(n):.2e}; "
           f"new closer in {int((n < o).sum())}, farther in {int((n > o).sum())}")
+    matched = np.maximum(o, n) < 1e-6  # the rest: crossovers below 0.25 rad, not matched
+    worst = int(np.argmax(np.where(matched, n - o, -np.inf)))
+    print(f"matched {int(matched.sum())}: old max {o[matched].max():.2e}, new max {n[matched].max():.2e}; "
+          f"largest increase {names[worst]} {o[worst]:.2e} -> {n[worst]:.2e}")
 
 
 def main(argv: list[str]) -> int:
@@ -124,8 +151,8 @@ def main(argv: list[str]) -> int:
         np.save(argv[1], values())
     elif argv[:1] == ["compare"] and len(argv) == 2:
         compare(np.load(argv[1]), values())
-    elif argv[:1] == ["reference"] and len(argv) == 3:
-        reference(np.load(argv[1]), np.load(argv[2]))
+    elif argv[:1] == ["reference"] and len(argv) in (3, 4) and argv[3:] in ([], ["--model"]):
+        reference(np.load(argv[1]), np.load(argv[2]), model=argv[3:] == ["--model"])
     else:
         print(__doc__)
         return 2
