@@ -235,7 +235,7 @@ def discrete_margins(num, den, Ts: float) -> LoopMargins:
                            [0.0, np.pi]])
     ks, ws = [], []
     for th in np.unique(cand):
-        if 0.0 < th < np.pi:
+        if th < np.pi:  # at th = 0 the secant's two points coincide: no step
             th = polish(g_phase, th)
         if ND(th)[1] == 0:
             continue
@@ -268,7 +268,7 @@ def discrete_margins(num, den, Ts: float) -> LoopMargins:
         val = L(th)
         if not np.isfinite(val) or abs(abs(val) - 1.0) > 1e-6:
             continue
-        pm = (np.degrees(np.angle(val)) + 180.0 + 180.0) % 360.0 - 180.0
+        pm = np.degrees(np.angle(val)) % 360.0 - 180.0  # 180 + angle L in [-180, 180): one rounding
         if pm == -180.0:
             pm = 180.0
         pms.append(pm)
