@@ -13,11 +13,10 @@ Ts 1e-5..0.03 s, 3 gain sets) and 300 random loops (real poles in (-1, 1), degre
 mantissa) on theta in [0.25, pi], brackets the crossovers on a grid and bisects them, and
 prints the relative error of each differing value in both runs (values whose crossover lies
 below 0.25 rad are not matched and show errors near 1), then the median and the maximum of the
-matched ones. ``--model`` takes as reference the polynomials the margins evaluate near ``z = 1``:
-the float coefficients with the Taylor coefficients at 1 that are rounding set to 0
-(``_taylor_at_one``: a double integrator multiplied out in floats has poles 1e-8 off ``z = 1``),
-shifted back exactly in rationals, then rounded to long double. Where nothing is set to 0 both
-references are the same polynomial.
+matched ones. ``--model`` takes as reference the polynomials the margins model: the float
+coefficients without the (exact) Taylor coefficients at 1 that ``_taylor_at_one`` sets to 0 as
+rounding (a double integrator multiplied out in floats has poles 1e-8 off ``z = 1``), then
+rounded to long double. Where nothing is set to 0 both references are the same polynomial.
 """
 
 from __future__ import annotations
@@ -87,13 +86,21 @@ def _L(num, den, th):
 
 
 def _modelled(p) -> np.ndarray:
-    """The z coefficients (long double, highest power first) of sum q_k (z - 1)^k, q = _taylor_at_one(p)."""
-    q = [Fraction(float(x)) for x in _taylor_at_one(np.atleast_1d(np.asarray(p, dtype=float)))][::-1]
+    """The z coefficients (long double, highest power first) of ``p`` with the exact Taylor coefficients
+    at 1 that ``_taylor_at_one`` sets to 0 removed (shifted back exactly in rationals): ``p`` itself
+    where nothing is set to 0."""
+    p = np.atleast_1d(np.asarray(p, dtype=float))
+    q = [Fraction(float(x)) for x in p]
+    for k in range(len(q), 1, -1):  # exact synthetic divisions by z - 1: q[i] is the coefficient of w^(n-i)
+        for i in range(1, k):
+            q[i] += q[i - 1]
+    q = [Fraction(0) if z == 0.0 else x for x, z in zip(q, _taylor_at_one(p))][::-1]
     c = [Fraction(0)] * len(q)
     for k, qk in enumerate(q):
         for j in range(k + 1):
             c[j] += qk * comb(k, j) * (-1) ** (k - j)
-    return np.array([LD(x.numerator) / LD(x.denominator) for x in c[::-1]], dtype=LD)
+    # a rational to long double as the sum of two doubles (106 bits, more than the 64 of long double)
+    return np.array([LD(float(x)) + LD(float(x - Fraction(float(x)))) for x in c[::-1]], dtype=LD)
 
 
 def _roots_of(f, lo: float, hi: float, n: int = 400001):
