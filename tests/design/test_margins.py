@@ -7,6 +7,7 @@ bracketing root finder on ``L`` evaluated without the margin code's polynomials.
 
 import dataclasses
 from fractions import Fraction
+from math import comb
 
 import numpy as np
 import pytest
@@ -271,13 +272,15 @@ _CROWDED_DEN = [1.0, 4.718475205122368, 9.15726238641859, 9.332844818193335, 5.2
                 1.5373376995420687, 0.18162014373863225]
 
 
-def _horner_error(p, z):
-    """Running error bound of Horner's rule for p(z), |z| = 1, relative to |p(z)|:
-    4 eps sum_k |b_k| over the partial sums b_k (a complex multiply-add rounds by < 4 eps)."""
+def _horner_error(p, x):
+    """Running error bound of Horner's rule for p(x), relative to |p(x)|: 4 eps mu with
+    mu = sum_k |b_k| |x|^(n-k) over the partial sums b_k (a complex multiply rounds by
+    sqrt(2) gamma_2 < 3 eps, the addition after it by eps of its result; for |x| = 1 it is
+    4 eps sum_k |b_k|)."""
     b, mu = 0j, 0.0
     for a in p:
-        b = b * z + a
-        mu += abs(b)
+        b = b * x + a
+        mu = mu * abs(x) + abs(b)
     return 4 * EPS * mu / abs(b)
 
 
@@ -300,3 +303,132 @@ def test_a_gain_crossover_among_poles_crowding_z_minus_1_matches_the_exact_one()
     assert m.crossover_rad_s == pytest.approx(th / Ts, rel=0, abs=d_th / Ts)
     assert m.phase_margin_deg == pytest.approx(pm, abs=d_pm)
     assert m.delay_margin_s == pytest.approx(np.radians(pm) / (th / Ts), rel=1e-6)
+
+
+# ('rand', 256) of tools/margins_loops.py: poles 0.97, 0.92, 0.82, 0.35, 0.35, 0.15; its gain crossover
+# at 0.267 rad lies where the z form has lost digits to the three poles near 1 and the w form not
+_NEAR_ONE_NUM = [-0.00025315715502330377, -0.003769194373025752, -0.010374256797921734, 0.01786704627863859,
+                 0.023666160496221826, -0.014563668041241144, -0.014764022128513474]
+_NEAR_ONE_DEN = [1.0, -3.55226457488502, 4.94855724457054, -3.412670036636099, 1.21026846093496,
+                 -0.2067068218380615, 0.012967541650405345]
+
+
+def _w_form_error(p, th):
+    """Error bound of p(e^{j theta}) evaluated as q(w), w = expm1(j theta), q the computed Taylor
+    coefficients at 1, relative to |p|: Horner's running bound at w, plus q's own error against
+    the exact Taylor coefficients of the float p (rationals), plus the rounding of w (2 eps |w| |p'|)."""
+    p = [float(x) for x in p]
+    q, exact = _taylor_at_one(p), [Fraction(x) for x in p]
+    for k in range(len(exact), 1, -1):  # exact synthetic divisions by z - 1
+        for i in range(1, k):
+            exact[i] += exact[i - 1]
+    w = np.expm1(1j * th)
+    n = len(p) - 1
+    dq = sum(abs(float(Fraction(float(a)) - e)) * abs(w) ** (n - i) for i, (a, e) in enumerate(zip(q, exact)))
+    value = abs(np.polyval(p, np.exp(1j * th)))
+    dw = 2 * EPS * abs(w) * abs(np.polyval(np.polyder(p), np.exp(1j * th)))
+    return _horner_error(q, w) + (dq + dw) / value
+
+
+def test_a_gain_crossover_beside_poles_near_one_is_as_accurate_as_the_better_form_allows():
+    # where the w form's error bound is 75 times smaller than the z form's, the margins must meet
+    # the w form's: a fixed switch at 0.25 rad evaluated this crossover in z and put the phase
+    # margin 3.2e-12 deg off the exact one (the tolerance here is 1.9e-12 deg)
+    num, den, Ts = _NEAR_ONE_NUM, _NEAR_ONE_DEN, 0.04664175573913527
+    m = discrete_margins(num, den, Ts)
+    th = _exact_gain_crossover(num, den, 0.26, 0.275)
+    z = np.exp(1j * th)
+    rel_z = _horner_error(num, z) + _horner_error(den, z)
+    rel = _w_form_error(num, th) + _w_form_error(den, th)
+    assert rel < rel_z / 50
+    # the polished crossover is where the computed |N|^2 - |D|^2 is 0 up to its own rounding
+    # (5 eps of |D|^2): |L|^2 - 1 is within 2 rel + 5 eps of 0 there (exact slopes), and the
+    # phase margin is off by rel plus its slope times that, plus the rounding of 180 + angle (2 ulp(360))
+    h = 1e-7
+    lp, lm = _exact_loop(num, den, th + h), _exact_loop(num, den, th - h)
+    d_th = (2 * rel + 5 * EPS) / (abs(abs(lp) ** 2 - abs(lm) ** 2) / (2 * h))
+    d_pm = np.degrees(rel + abs(np.angle(lp / lm)) / (2 * h) * d_th) + 2 * np.spacing(360.0)
+    pm = (np.degrees(np.angle(_exact_loop(num, den, th))) + 360.0) % 360.0 - 180.0
+    assert -14 < pm < -13 and d_pm < 2e-12
+    assert m.crossover_rad_s == pytest.approx(th / Ts, rel=0, abs=d_th / Ts)
+    assert m.phase_margin_deg == pytest.approx(pm, abs=d_pm)
+    assert m.delay_margin_s == pytest.approx(np.radians(pm) / (th / Ts), rel=d_pm / abs(pm) + d_th / th)
+
+
+# ------------------------------------- phase crossovers near z = 1 against an exact reference
+def _z_coefficients(q):
+    """Exact coefficients in z, lowest power first, of sum_k q_k (z - 1)^k (q highest power first)."""
+    q = [Fraction(float(x)) for x in q][::-1]
+    c = [Fraction(0)] * len(q)
+    for k, qk in enumerate(q):
+        for j in range(k + 1):
+            c[j] += qk * comb(k, j) * (-1) ** (k - j)
+    return c
+
+
+def _exact_loop_in_s(qn, qd):
+    """L on the circle as a function of s = sin^2(theta/2), exactly (rationals): with n, d the z
+    coefficients, N conj(D) = sum n_i d_j e^{j (i - j) theta}, whose real part is sum n_i d_j T_|i-j|(c)
+    and imaginary part sin(theta) sum n_i d_j U_(i-j-1)(c), c = cos(theta) = 1 - 2 s (Chebyshev
+    polynomials); |D|^2 likewise. Returns s -> (Im(N conj D)/sin(theta), Re(N conj D), |D|^2)."""
+    n, d = _z_coefficients(qn), _z_coefficients(qd)
+    pairs = [(n[i] * d[j], i - j) for i in range(len(n)) for j in range(len(d)) if n[i] and d[j]]
+    squares = [(d[i] * d[j], i - j) for i in range(len(d)) for j in range(len(d)) if d[i] and d[j]]
+
+    def parts(s):
+        c = 1 - 2 * s
+        T, U = [Fraction(1), c], [Fraction(0), Fraction(1)]  # T_m, U_(m-1)
+        for _ in range(len(n) + len(d)):
+            T.append(2 * c * T[-1] - T[-2])
+            U.append(2 * c * U[-1] - U[-2])
+        im = sum(a * (U[m] if m >= 0 else -U[-m]) for a, m in pairs)
+        return im, sum(a * T[abs(m)] for a, m in pairs), sum(a * T[abs(m)] for a, m in squares)
+    return parts
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_a_phase_crossover_near_one_is_polished_to_the_exact_one(d):
+    # filtered Tustin at Ts = 1e-5 (reduced loop h (z + 1) C(z) / ((z - 1)^2 (z - c) z^d)): the phase
+    # crossover at 0.0063..0.0075 rad is a root of the crossover polynomial in w, among the roots at
+    # w = 0 of the double pole; np.roots alone puts the gain margin 4.7e-12 (d = 2) and 7.9e-12 (d = 3)
+    # off. The reference is exact for the Taylor coefficients the margins evaluate (the float loop's,
+    # its rounding at z = 1 set to 0): bisection of Im(N conj D) = 0 in s = sin^2(theta/2), rationals.
+    Ts = 1e-5
+    a = analyze_loop(discretize_pd(gains_direct(7.69, 4.98, n_joints=1), Ts, "filtered_tustin"), 0, d)
+    m = a.margins
+    num, den = np.asarray(a.reduced_open_loop_num, float), np.asarray(a.reduced_open_loop_den, float)
+    qn, qd = _taylor_at_one(np.concatenate([np.zeros(len(den) - len(num)), num])), _taylor_at_one(den)
+    parts = _exact_loop_in_s(qn, qd)
+    th0 = m.phase_crossover_rad_s * Ts
+    lo, hi = Fraction(float(np.sin(th0 * (1 - 1e-6) / 2) ** 2)), Fraction(float(np.sin(th0 * (1 + 1e-6) / 2) ** 2))
+    f_lo = parts(lo)[0]
+    assert (f_lo > 0) != (parts(hi)[0] > 0)
+    for _ in range(80):  # the bracket shrinks to 2^-80 of 2e-6 relative
+        mid = (lo + hi) / 2
+        f_mid = parts(mid)[0]
+        if (f_mid > 0) == (f_lo > 0):
+            lo, f_lo = mid, f_mid
+        else:
+            hi = mid
+    s = (lo + hi) / 2
+    th = 2 * np.arcsin(np.sqrt(float(s)))
+    _, re, dd = parts(s)
+    k = float(-dd / re)
+
+    def L(t):
+        im_, re_, dd_ = parts(Fraction(float(np.sin(t / 2) ** 2)))
+        return complex(float(re_ / dd_), float(np.sin(t) * im_ / dd_))
+    # the computed L in w = expm1(j theta) is off by at most rel (running bounds of both Horner
+    # evaluations, 7e-15 here, and the rounding of w, 2 eps |w| |p'|/|p|); Im(N conj D) computed from it by
+    # rel + 4 eps of |N| |D|: the polished crossover is within (rel + 4 eps) |L| / |dIm L/dtheta| of
+    # theta (plus its ulp), and the crossing gain off by rel + |dRe L/dtheta| / |L| times that, plus eps
+    w = np.expm1(1j * th)
+    rel = sum(_horner_error(q, w) + 2 * EPS * abs(w) * abs(np.polyval(np.polyder(q), w) / np.polyval(q, w))
+              for q in (qn, qd))
+    h = 1e-6 * th
+    slope = (L(th + h) - L(th - h)) / (2 * h)
+    d_th = (rel + 4 * EPS) * abs(L(th)) / abs(slope.imag) + np.spacing(th)
+    d_k = rel + abs(slope.real) / abs(L(th)) * d_th + EPS
+    assert 4e3 < k < 7e3 and d_k < 5e-13  # a tenth of what np.roots' root alone misses by
+    assert m.gain_margin == pytest.approx(k, rel=d_k, abs=0) and m.gain_margin_upper == m.gain_margin
+    assert m.phase_crossover_rad_s == pytest.approx(th / Ts, rel=0, abs=d_th / Ts)
