@@ -39,7 +39,7 @@ def run_digital(run: DigitalRun) -> SimulationResult:
                                         x0=run.x0, delay_samples=run.delay_samples, quantization=run.quantization,
                                         velocity=run.velocity, saturate=run.saturate, rtol=run.rtol,
                                         atol=run.atol, q_bound=run.q_bound, qd_bound=run.qd_bound,
-                                        points_per_interval=run.N)
+                                        points_per_interval=run.N, record_acceleration=run.record_acceleration)
         res.metadata.update({"backend": "compiled (armature inductance: dfl.simulate.electric)",
                              **_gains_meta(run.gains)})
         if run.progress is not None:
@@ -76,7 +76,8 @@ def run_digital_horizons(run: DigitalRun, runs) -> list:
         velocity_mode=0 if run.velocity == "sampled" else 1, V_max=run.V_max, saturate=run.saturate,
         points_per_interval=run.N,
         # the controller may reuse the plant's last evaluation when it sees exactly the plant
-        reuse_plant_factor=cp is plant and qres is None and run.velocity == "sampled")
+        reuse_plant_factor=cp is plant and qres is None and run.velocity == "sampled",
+        record_acceleration=run.record_acceleration)
     L = max(d, 1)
     ctrl = _b.ControllerState(errors=np.zeros((n, m)), outputs=np.zeros((n, max(m - 1, 1))),
                               q_previous=run.law.measure(run.x0[:n]),

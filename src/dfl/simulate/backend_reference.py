@@ -37,7 +37,7 @@ def run_digital(run: DigitalRun) -> SimulationResult:
         res = simulate_sampled(plant, law, run.trajectory, T, x0=run.x0, saturate=run.saturate,
                                delay_samples=run.delay_samples, rtol=run.rtol, atol=run.atol,
                                check_joint_limits=False, q_bound=run.q_bound, qd_bound=run.qd_bound,
-                               points_per_interval=N)
+                               points_per_interval=N, record_acceleration=run.record_acceleration)
         gains = run.gains
         res.metadata.update({"backend": "reference (armature inductance: dfl.simulate.sampled)",
                              "Kp": None if gains is None else np.asarray(gains.Kp).tolist(),
@@ -100,10 +100,10 @@ def run_digital(run: DigitalRun) -> SimulationResult:
             meta.update(n_rhs_evaluations=nfev, wall_time_s=_time.perf_counter() - wall0)
             raise diverged("digital", status, t_fail, joint, xl, n, qb, qdb, digital_result(run, rec, out, o, k + 1,
                                                                                              meta))
-        for i in range(N - 1):
+        for i in range(N - 1):   # the interior points (interior_points)
             x = Y[i]
-            out.t[o], out.x[o], out.qdd[o], out.V[o], out.sample[o] = (sub[i + 1], x,
-                                                                       plant.acceleration(x[:n], x[n:], Va), Va, k)
+            qdd = plant.acceleration(x[:n], x[n:], Va) if run.record_acceleration else np.nan
+            out.t[o], out.x[o], out.qdd[o], out.V[o], out.sample[o] = sub[i + 1], x, qdd, Va, k
             o += 1
         x = Y[-1].copy()
         if progress is not None and (k + 1) % max(1, K // _PROGRESS_CHUNKS) == 0:

@@ -241,7 +241,9 @@ class DigitalLoop(NamedTuple):
     difference. ``V_max`` (n,), V; ``saturate``: clip at ``+-V_max``. ``points_per_interval``
     output points per sample interval. ``reuse_plant_factor``: the controller model is the
     plant, with exact position and sampled velocity (the controller reuses the plant's
-    ``D(q_k)`` and ``c + g``).
+    ``D(q_k)`` and ``c + g``). ``record_acceleration`` False: the output points inside a
+    sample interval get ``qdd`` NaN instead of a right-hand-side evaluation each (their
+    state and voltage are the same; a runtime switch, not a compiled variant).
     """
 
     n_samples: int
@@ -260,6 +262,7 @@ class DigitalLoop(NamedTuple):
     saturate: bool
     points_per_interval: int
     reuse_plant_factor: bool
+    record_acceleration: bool = True
 
 
 class ControllerState(NamedTuple):

@@ -325,12 +325,14 @@ def _advance(t0, span, restart, dyn, law, IF, it, dense):
     step cut short, there or at the end of the interval, keeps the previous proposal if
     that is larger.
 
-    ``dense``: None, or ``(n_dense, out, o0, F, tab)``: record the state and the plant's
-    acceleration at the ``n_dense - 1`` points ``tau = j span / n_dense`` (``j = 1 ..
-    n_dense - 1``) in rows ``o0 + j`` of ``out.x`` and ``out.qdd`` (``out`` a
-    :class:`DigitalOutput`) from the integrator's dense output (:func:`_dense_prepare`,
-    scratch ``F`` (7, 2n) and ``tab`` (4, 4, n)) and one right-hand-side evaluation each;
-    the steps are the same as without. ``it.failure[3]`` <- ``o0 + j + 1`` after each point.
+    ``dense``: None, or ``(n_dense, out, o0, F, tab, record_acceleration)``: record the
+    state and the plant's acceleration at the ``n_dense - 1`` points ``tau = j span /
+    n_dense`` (``j = 1 .. n_dense - 1``) in rows ``o0 + j`` of ``out.x`` and ``out.qdd``
+    (``out`` a :class:`DigitalOutput`) from the integrator's dense output
+    (:func:`_dense_prepare`, scratch ``F`` (7, 2n) and ``tab`` (4, 4, n)) and one
+    right-hand-side evaluation each, or, ``record_acceleration`` False, ``qdd`` NaN there
+    and no evaluation; the steps are the same as without. ``it.failure[3]`` <- ``o0 + j +
+    1`` after each point.
     """
     x = it.x
     f = it.f
@@ -412,16 +414,29 @@ def _advance(t0, span, restart, dyn, law, IF, it, dense):
                     o = dense[2] + j_out
                     y = out.x[o]
                     _dense_state((j_out * sub - tau) / h_try, h_try, dyn, IF, it, dense[3], dense[4], y)
-                    fo = it.work[WORK_ERROR_5]
-                    ok = _rhs(t0 + j_out * sub, y, dyn, law, fo)
-                    stats[0] += 1
-                    if not ok:
-                        info[0] = STATUS_NOT_PD
-                        info[1] = -1
-                        finfo[0] = t0 + j_out * sub
-                        return STATUS_NOT_PD
-                    for i in range(n):
-                        out.qdd[o, i] = fo[n + i]
+                    if dense[5]:
+                        fo = it.work[WORK_ERROR_5]
+                        ok = _rhs(t0 + j_out * sub, y, dyn, law, fo)
+                        stats[0] += 1
+                        if not ok:
+                            info[0] = STATUS_NOT_PD
+                            info[1] = -1
+                            finfo[0] = t0 + j_out * sub
+                            return STATUS_NOT_PD
+                        for i in range(n):
+                            out.qdd[o, i] = fo[n + i]
+                    else:
+                        # no evaluation, so no check of D(q) > 0 at this point either; none is
+                        # needed: the point is recorded, never integrated from (the steps and
+                        # their stages are the same either way), and D(q) = M(q) + diag(Jr) was
+                        # checked at every stage of the step around it (its 12 and the dense
+                        # output's 3, _dop853_step, _dense_prepare) and at each sample instant.
+                        # M(q) is positive semidefinite at every q, so D(q) >= min(Jr) I > 0
+                        # everywhere when the rotors have inertia (for a DH arm,
+                        # Arm.inertia_bounds bounds it for every q: Plant._check_invertible):
+                        # a point between stages that passed cannot fail the check alone.
+                        for i in range(n):
+                            out.qdd[o, i] = np.nan
                     info[3] = o + 1
                     j_out += 1
         tau = tau_new

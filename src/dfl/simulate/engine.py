@@ -342,7 +342,8 @@ def simulate_digital(plant: Plant, controller, gains, trajectory: Trajectory, du
                      output: str = "samples", points_per_interval: int = 10, rtol: float = DEFAULT_RTOL,
                      atol: float = DEFAULT_ATOL, backend: str = "compiled", progress=None,
                      check_joint_limits: bool = True, q_bound: float = DEFAULT_Q_BOUND,
-                     qd_bound: float = DEFAULT_QD_BOUND, integrator: str = "exponential") -> SimulationResult:
+                     qd_bound: float = DEFAULT_QD_BOUND, integrator: str = "exponential",
+                     record_acceleration: bool = True) -> SimulationResult:
     """Simulate the digital computed-torque loop (sampler, ``D(z)``, ZOH, plant).
 
     At each ``t_k = k Ts`` (``Ts = controller.Ts``, ``k = 0 .. K-1``,
@@ -411,6 +412,14 @@ def simulate_digital(plant: Plant, controller, gains, trajectory: Trajectory, du
         (an exponential, Lawson-type Runge-Kutta method; see ``docs/simulation.md``):
         same tolerances and error norm, about one step per 10 ms sample interval on the
         PUMA 560 instead of two, and smaller errors.
+    record_acceleration : bool
+        Record the plant's acceleration ``qdd`` at every output point (default). False:
+        ``qdd`` is NaN at the output points inside the sample intervals (``output="dense"``;
+        recorded at the sample instants and ``duration``, where it is free), and so are
+        ``tau_l`` there and ``summary().max_abs_load_torque_Nm``; ``metadata
+        ["record_acceleration"]`` says which. q, qd, V, the status and the integrator's
+        steps are the same to the last bit; the compiled backend then saves one
+        right-hand-side evaluation per such point (about half of a dense run's work).
 
     Returns
     -------
@@ -431,7 +440,8 @@ def simulate_digital(plant: Plant, controller, gains, trajectory: Trajectory, du
                        encoder_counts=encoder_counts, velocity=velocity, controller_plant=controller_plant,
                        saturate=saturate, x0=x0, output=output, points_per_interval=points_per_interval, rtol=rtol,
                        atol=atol, backend=backend, progress=progress, check_joint_limits=check_joint_limits,
-                       q_bound=q_bound, qd_bound=qd_bound, integrator=integrator)
+                       q_bound=q_bound, qd_bound=qd_bound, integrator=integrator,
+                       record_acceleration=record_acceleration)
     return _backend(backend).run_digital(run)
 
 
@@ -493,7 +503,8 @@ def _digital_run(plant: Plant, controller, gains, trajectory: Trajectory, durati
                  output: str = "samples", points_per_interval: int = 10, rtol: float = DEFAULT_RTOL,
                  atol: float = DEFAULT_ATOL, backend: str = "compiled", progress=None,
                  check_joint_limits: bool = True, q_bound: float = DEFAULT_Q_BOUND,
-                 qd_bound: float = DEFAULT_QD_BOUND, integrator: str = "exponential") -> DigitalRun:
+                 qd_bound: float = DEFAULT_QD_BOUND, integrator: str = "exponential",
+                 record_acceleration: bool = True) -> DigitalRun:
     """The checked :class:`DigitalRun` of :func:`simulate_digital`'s arguments (ValueError if bad)."""
     plant, n, T, x0, rtol, atol, qb, qdb, cp = _check_common(
         plant, trajectory, duration, x0, rtol, atol, controller_plant, backend, progress, q_bound, qd_bound,
@@ -526,6 +537,8 @@ def _digital_run(plant: Plant, controller, gains, trajectory: Trajectory, durati
         raise ValueError(f"saturate must be True or False, got {saturate!r}")
     if integrator not in INTEGRATORS:
         raise ValueError(f"integrator must be one of {list(INTEGRATORS)}, got {integrator!r}")
+    if not isinstance(record_acceleration, (bool, np.bool_)):
+        raise ValueError(f"record_acceleration must be True or False, got {record_acceleration!r}")
     qres = None if encoder_counts is None else encoder_resolution(plant.motors.r, encoder_counts)
     N = int(points_per_interval) if output == "dense" else 1
     K = max(1, int(math.ceil(T / Ts - 1e-9)))
@@ -540,6 +553,7 @@ def _digital_run(plant: Plant, controller, gains, trajectory: Trajectory, durati
                 np.asarray(encoder_counts, float), (n,)).tolist(),
             "encoder_resolution_rad": None if qres is None else qres.tolist(), "saturate": bool(saturate),
             "rtol": rtol, "atol": atol, "backend": backend, "output": output, "points_per_interval": N,
+            "record_acceleration": bool(record_acceleration),
             "integrator": (f"{integrator} (numba)" if backend == "compiled" else "scipy solve_ivp DOP853"),
             "n_samples": K, "x0": x0.tolist(), "V_hold_V": V_hold.tolist(),
             "controller_num": controller.num.tolist(), "controller_den": controller.den.tolist(),
@@ -550,5 +564,5 @@ def _digital_run(plant: Plant, controller, gains, trajectory: Trajectory, durati
                      velocity=velocity, saturate=bool(saturate), output=output, N=N, rtol=rtol, atol=atol,
                      q_bound=qb, qd_bound=qdb, integrator=integrator, progress=progress, K=K, t_samples=t_samples,
                      q_d=q_d, qd_d=qd_d, qdd_d=qdd_d, V_max=Vmax, law=law, V_hold=V_hold, sat_hold=sat_hold,
-                     meta=meta)
+                     meta=meta, record_acceleration=bool(record_acceleration))
     return run

@@ -165,7 +165,8 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
     integrate the plant ``dyn.plant`` with the applied (held) voltage ``dyn.V`` to
     ``min(t_{k+1}, t_end)``, recording ``loop.points_per_interval`` equally spaced output
     points per interval (the first at ``t_k``, the others from the integrator's dense
-    output: the steps do not depend on the number of points). The final output point
+    output: the steps do not depend on the number of points; ``loop.record_acceleration``
+    False: ``qdd`` NaN at the latter, not evaluated). The final output point
     (``t_end``) is recorded when ``k1 == loop.n_samples``. Every interval but a partial
     last one is exactly ``Ts`` long, so the first samples of a run are, to the last bit,
     those of any shorter run that ends on a sample instant.
@@ -292,7 +293,8 @@ def _digital_samples(k0, k1, loop, ctrl, dyn, it, IF, rec, out, F_dense, phi_den
         for j in range(n_dense):
             _record_output(out, o0 + j, tk + j * sub, x, f, Vh, k)
         info[3] = o0 + 1
-        st = _advance(tk, span, True, dyn, None, IF, it, (n_dense, out, o0, F_dense, phi_dense))
+        st = _advance(tk, span, True, dyn, None, IF, it,
+                      (n_dense, out, o0, F_dense, phi_dense, loop.record_acceleration))
         if st != STATUS_OK:
             info[2] = k
             return st

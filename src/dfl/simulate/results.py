@@ -62,7 +62,8 @@ class RunSummary:
         Fraction of controller *samples* whose command saturated (digital runs),
         or of output points (continuous runs), in [0, 1].
     max_abs_load_torque_Nm : ndarray
-        ``max |tau_l|``, N*m.
+        ``max |tau_l|``, N*m (NaN when the run did not record ``qdd`` at every output
+        point, ``metadata["record_acceleration"]`` False).
     """
 
     max_abs_error_rad: np.ndarray
@@ -92,7 +93,9 @@ class SimulationResult:
         Output times, s.
     q, qd, qdd : ndarray
         Joint position (rad), velocity (rad/s), acceleration (rad/s^2) of the plant
-        (``qdd`` right-continuous, i.e. with the voltage applied from ``t`` on).
+        (``qdd`` right-continuous, i.e. with the voltage applied from ``t`` on). A digital
+        run with ``metadata["record_acceleration"]`` False did not record ``qdd`` inside
+        the sample intervals: NaN there (and in ``tau_l``).
     q_d, qd_d, qdd_d : ndarray
         Desired trajectory, rad, rad/s, rad/s^2.
     error : ndarray
@@ -102,7 +105,7 @@ class SimulationResult:
     u : ndarray
         Plant generalised input ``r^-1 km R^-1 V``, N*m.
     tau_l : ndarray
-        Load torque felt by the arm, N*m.
+        Load torque felt by the arm, N*m (from ``qdd``: NaN where that is).
     saturated : ndarray of bool
         Whether the command behind ``V`` saturated.
 

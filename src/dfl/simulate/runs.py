@@ -30,8 +30,8 @@ if TYPE_CHECKING:   # the design layer imports dfl.simulate: names for the annot
     from ..design.discretize import DiscreteController
     from ..design.gains import OuterLoopGains
 
-__all__ = ["DigitalRun", "ContinuousRun", "digital_records", "digital_result", "post_process", "diverged",
-           "check_plant", "DEFAULT_RTOL", "DEFAULT_ATOL", "DEFAULT_Q_BOUND", "DEFAULT_QD_BOUND"]
+__all__ = ["DigitalRun", "ContinuousRun", "digital_records", "digital_result", "interior_points", "post_process",
+           "diverged", "check_plant", "DEFAULT_RTOL", "DEFAULT_ATOL", "DEFAULT_Q_BOUND", "DEFAULT_QD_BOUND"]
 
 #: Default integrator tolerances (per state component, as in scipy).
 DEFAULT_RTOL = 1e-10
@@ -58,7 +58,8 @@ class DigitalRun:
     desired position, velocity and acceleration there. ``N`` output points per interval.
     ``quantization`` (n,) rad or None; ``law`` the Python law (hold voltage, measurement,
     and the reference backend's samples); ``V_hold``/``sat_hold`` the hold voltage and its
-    saturation flags; ``meta`` the metadata shared by the backends.
+    saturation flags; ``meta`` the metadata shared by the backends. ``record_acceleration``
+    False: ``qdd`` NaN at the :func:`interior_points`.
     """
 
     plant: Plant
@@ -91,6 +92,7 @@ class DigitalRun:
     V_hold: np.ndarray
     sat_hold: np.ndarray
     meta: dict
+    record_acceleration: bool = True
 
     @property
     def n(self) -> int:
@@ -138,6 +140,16 @@ def digital_records(run: DigitalRun) -> tuple[SampleRecord, DigitalOutput]:
     out = DigitalOutput(np.zeros(n_out), np.zeros((n_out, 2 * n)), np.zeros((n_out, n)), np.zeros((n_out, n)),
                         np.zeros(n_out, dtype=np.int64))
     return sample_record(run.K, n), out
+
+
+def interior_points(n_out: int, N: int) -> np.ndarray:
+    """(n_out,) bool: the digital loop's output points inside a sample interval (neither a
+    sample instant ``t_k``, point ``k N``, nor the end, point ``K N``), ``N`` points per interval.
+
+    With ``record_acceleration=False`` (:func:`dfl.simulate.simulate_digital`) their ``qdd``
+    is NaN, not evaluated.
+    """
+    return np.arange(n_out) % N != 0
 
 
 def post_process(plant: Plant, trajectory: Trajectory, t, q, qd, qdd, V):

@@ -31,7 +31,7 @@ from . import bundles as _b
 from . import electric as _el
 from . import kernels as _k
 from .results import SimulationResult
-from .runs import DEFAULT_ATOL, DEFAULT_Q_BOUND, DEFAULT_QD_BOUND, DEFAULT_RTOL, check_plant, diverged
+from .runs import DEFAULT_ATOL, DEFAULT_Q_BOUND, DEFAULT_QD_BOUND, DEFAULT_RTOL, check_plant, diverged, interior_points
 from .trajectories import Trajectory, check_limits
 
 __all__ = ["simulate_sampled", "current_series"]
@@ -55,7 +55,8 @@ def simulate_sampled(plant: Plant, law, trajectory: Trajectory, duration: float,
                      controller_L=None, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL,
                      check_joint_limits: bool = True, q_bound: float = DEFAULT_Q_BOUND,
                      qd_bound: float = DEFAULT_QD_BOUND, exact_transient: bool = True,
-                     controller_name: str | None = None, points_per_interval: int = 1) -> SimulationResult:
+                     controller_name: str | None = None, points_per_interval: int = 1,
+                     record_acceleration: bool = True) -> SimulationResult:
     """Simulate a digital loop of any sampled law on ``plant`` (with its inductance, if any).
 
     Parameters
@@ -95,6 +96,9 @@ def simulate_sampled(plant: Plant, law, trajectory: Trajectory, duration: float,
     points_per_interval : int
         >= 1 output points per sample interval, equally spaced, the first at ``t_k`` (the
         integration restarts at each; 1: the sample instants only).
+    record_acceleration : bool
+        False: ``qdd`` (and ``tau_l``) NaN at the output points inside the sample intervals
+        (as :func:`dfl.simulate.simulate_digital`'s ``record_acceleration``).
 
     Returns
     -------
@@ -139,7 +143,7 @@ def simulate_sampled(plant: Plant, law, trajectory: Trajectory, duration: float,
         raise ValueError(f"points_per_interval must be an integer >= 1, got {points_per_interval!r}")
     Nd = int(points_per_interval)
     for name, v in (("saturate", saturate), ("compensate_inductance", compensate_inductance),
-                    ("exact_transient", exact_transient)):
+                    ("exact_transient", exact_transient), ("record_acceleration", record_acceleration)):
         if not isinstance(v, (bool, np.bool_)):
             raise ValueError(f"{name} must be True or False, got {v!r}")
     m = plant.motors
@@ -201,13 +205,16 @@ def simulate_sampled(plant: Plant, law, trajectory: Trajectory, duration: float,
     meta = {"plant": plant.name, "controller_model": getattr(law.model, "name", None), "method": method,
             "engine": "simulate_sampled", "saturate": bool(saturate), "rtol": rtol, "atol": atol,
             "inductance_H": np.asarray(m.L).tolist(), "compensate_inductance": bool(compensate_inductance),
-            "exact_transient": bool(exact_transient), "n_samples": K, "points_per_interval": Nd, "x0": x0.tolist(),
+            "exact_transient": bool(exact_transient), "n_samples": K, "points_per_interval": Nd,
+            "record_acceleration": bool(record_acceleration), "x0": x0.tolist(),
             "i0_A": np.asarray(i_init).tolist(), "V_hold_V": V_hold.tolist()}
+    skip = interior_points(n_out, Nd) & (not record_acceleration)
 
     def build(o_done, k_done):
         if not electric:   # right-continuous qdd at the output points (the voltage held from t on)
             for o in range(o_done):
-                QDD[o] = plant.acceleration(Xout[o, :n], Xout[o, n:], Vout[o])
+                if not skip[o]:
+                    QDD[o] = plant.acceleration(Xout[o, :n], Xout[o, n:], Vout[o])
         return _result(plant, trajectory, meta, method, Ts, d, t_samples, S_arr, Sats, Tout, Xout, Iout, QDD, Vout,
                        SatOut, o_done, k_done)
 
@@ -273,9 +280,12 @@ def simulate_sampled(plant: Plant, law, trajectory: Trajectory, duration: float,
 def _result(plant, trajectory, meta, method, Ts, d, t_samples, S_arr, Sats, Tout, Xout, Iout, QDD, Vout, SatOut,
             o_done, k_done) -> SimulationResult:
     """The :class:`SimulationResult` of a digital run with recorded currents (the first ``o_done``
-    output points, ``k_done`` samples)."""
+    output points, ``k_done`` samples; ``meta["record_acceleration"]`` False: ``QDD`` <- NaN
+    at the :func:`~dfl.simulate.runs.interior_points`)."""
     m = plant.motors
     n = plant.n
+    if not meta.get("record_acceleration", True):
+        QDD[interior_points(QDD.shape[0], meta["points_per_interval"])] = np.nan
     tt = Tout[:o_done]
     q, qd = Xout[:o_done, :n], Xout[:o_done, n:]
     q_d, qd_d, qdd_d = trajectory.evaluate(tt)
@@ -304,7 +314,8 @@ def _result(plant, trajectory, meta, method, Ts, d, t_samples, S_arr, Sats, Tout
 def simulate_digital_electric(plant: Plant, controller, controller_plant: Plant, trajectory: Trajectory,
                               duration: float, *, x0, delay_samples: int, quantization, velocity: str,
                               saturate: bool, rtol: float, atol: float, q_bound: float, qd_bound: float,
-                              points_per_interval: int = 1, exact_transient: bool = True) -> SimulationResult:
+                              points_per_interval: int = 1, exact_transient: bool = True,
+                              record_acceleration: bool = True) -> SimulationResult:
     """The digital computed-torque loop on motors with inductance, compiled (no Python per sample).
 
     :func:`dfl.simulate.electric.digital_run_electric`: the loop of ``simulate_digital`` with
@@ -366,7 +377,8 @@ def simulate_digital_electric(plant: Plant, controller, controller_plant: Plant,
             "engine": "electric.digital_run_electric", "saturate": bool(saturate), "rtol": rtol, "atol": atol,
             "inductance_H": np.asarray(m.L).tolist(), "compensate_inductance": False,
             "exact_transient": bool(exact_transient), "n_samples": K, "points_per_interval": Nd,
-            "x0": x0.tolist(), "i0_A": np.asarray(i_init).tolist(), "V_hold_V": V_hold.tolist(),
+            "record_acceleration": bool(record_acceleration), "x0": x0.tolist(),
+            "i0_A": np.asarray(i_init).tolist(), "V_hold_V": V_hold.tolist(),
             "n_rhs_evaluations": int(stats[0]), "n_steps": int(stats[1]), "n_rejected_steps": int(stats[2]),
             "wall_time_s": _time.perf_counter() - wall0}
 
