@@ -217,7 +217,9 @@ def start_sensitivity_runs(study, cases=None, *, duration: float | None = None, 
     points = [option_study_keys({f: getattr(g[0][2], f) for f in fields
                                  if getattr(g[0][2], f) != getattr(nominal, f)}) for g in groups]
     expected = tuple(tuple(o for _, _, o in g) for g in groups)
-    ctx = points_context(study, points, [[o.duration_s for o in e] for e in expected])
+    # a row reads q (the error), V and the status (_row), not qdd: the runs skip its evaluation
+    # at the dense output's points (the same q, V and status to the last bit)
+    ctx = points_context(study, points, [[o.duration_s for o in e] for e in expected], record_acceleration=False)
     reduce = functools.partial(_reduce_point, expected=expected, drive_loop=drive_loop)
     job = start_points(ctx, reduce, workers=workers, cost=lambda k: _expected_cost(groups[k]))
     return Pending(job, functools.partial(_case_rows, groups, len(cases)))

@@ -59,6 +59,9 @@ class PointsContext:
         Per point, the horizons of its run, s.
     output : str
         ``"samples"`` or ``"dense"`` (:func:`dfl.simulate.simulate_digital`).
+    record_acceleration : bool
+        False: the runs leave ``qdd`` (and ``tau_l``) NaN inside the sample intervals
+        (:func:`dfl.simulate.simulate_digital`), for a ``reduce`` that reads neither.
     """
 
     data: dict
@@ -67,18 +70,22 @@ class PointsContext:
     points: tuple
     durations: tuple
     output: str = "dense"
+    record_acceleration: bool = True
 
 
-def points_context(study, points, durations, *, output: str = "dense") -> PointsContext:
+def points_context(study, points, durations, *, output: str = "dense",
+                   record_acceleration: bool = True) -> PointsContext:
     """The :class:`PointsContext` of ``points`` (sequence of ``{"dotted.key": value}``) of ``study``.
 
-    ``durations``: per point, a sequence of horizons (s) of its one run.
+    ``durations``: per point, a sequence of horizons (s) of its one run; ``output`` and
+    ``record_acceleration`` those of the runs (:class:`PointsContext`).
     """
     points = tuple(dict(p) for p in points)
     durations = tuple(tuple(float(T) for T in Ts) for Ts in durations)
     if len(durations) != len(points) or not all(durations):
         raise ValueError("durations must give every point at least one horizon")
-    return PointsContext(study_data(study), str(study.base_dir), str(study.source), points, durations, output)
+    return PointsContext(study_data(study), str(study.base_dir), str(study.source), points, durations, output,
+                         bool(record_acceleration))
 
 
 def point_study(ctx: PointsContext, i: int):
@@ -97,13 +104,15 @@ def run_points(ctx: PointsContext, start: int, stop: int, reduce: Callable) -> l
 
     ``outcomes`` are, per horizon of ``ctx.durations[i]``, the point's
     :class:`~dfl.simulate.SimulationResult` or the :class:`~dfl.simulate.SimulationDiverged`
-    its run raised (:meth:`dfl.study.Study.simulate_digital_horizons`, output ``ctx.output``).
+    its run raised (:meth:`dfl.study.Study.simulate_digital_horizons`, output ``ctx.output``,
+    ``ctx.record_acceleration``).
     ``reduce`` must be a module-level function (it is sent to the workers).
     """
     out = []
     for i in range(start, stop):
         study = point_study(ctx, i)
-        outcomes = study.simulate_digital_horizons(ctx.durations[i], output=ctx.output)
+        outcomes = study.simulate_digital_horizons(ctx.durations[i], output=ctx.output,
+                                                   record_acceleration=ctx.record_acceleration)
         out.append((i, reduce(study, i, outcomes)))
     return out
 
