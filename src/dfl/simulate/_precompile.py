@@ -71,11 +71,12 @@ def compile_plant_side(plant, model):
     yield
     # the dense-output bundle as digital_run's; compiled, not called: digital_run passes the
     # constant True for ``restart``, which numba types as Literal[bool](True), a specialization
-    # of its own (a call from Python, typed bool, compiled one that no loop uses: 4-5 s CPU)
+    # of its own (a call from Python, typed bool, compiled one that no loop uses: 4-5 s CPU);
+    # the bundle's last entry is DigitalLoop.record_acceleration, typed bool there and here
     out = b.DigitalOutput(np.zeros(1), np.zeros((1, 2 * n)), np.zeros((1, n)), np.zeros((1, n)),
                           np.zeros(1, dtype=np.int64))
     args = (0.0, 0.0, True, dyn, None, b.exponential_integrator(n), it,
-            (1, out, 0, np.zeros((7, 2 * n)), np.zeros((4, 4, n))))
+            (1, out, 0, np.zeros((7, 2 * n)), np.zeros((4, 4, n)), True))
     k._advance.compile(tuple(types.literal(True) if a is True else typeof(a) for a in args))
 
 
