@@ -118,3 +118,20 @@ def test_with_inductance(puma, gains, tustin, paper_traj, backend):
     np.testing.assert_array_equal(bare.qdd[~inside], full.qdd[~inside])
     np.testing.assert_array_equal(bare.tau_l[~inside], full.tau_l[~inside])
     assert bare.metadata["record_acceleration"] is False and full.metadata["record_acceleration"] is True
+
+
+def test_simulate_sampled_without_inductance(puma, tustin, paper_traj):
+    """The loop of any sampled law, on the rigid plant: qdd evaluated (pinocchio) at the sample
+    instants only; everything else the same."""
+    from dfl.control.laws import DigitalComputedTorqueLaw
+    from dfl.simulate import simulate_sampled
+
+    law = DigitalComputedTorqueLaw(controller=tustin, model=puma)
+    full, bare = (simulate_sampled(puma, law, paper_traj, 0.03, points_per_interval=N, record_acceleration=r)
+                  for r in (True, False))
+    for name in SAME:
+        np.testing.assert_array_equal(getattr(bare, name), getattr(full, name), err_msg=name)
+    inside = interior_points(full.t.size, N)
+    assert np.isfinite(full.qdd).all() and np.isnan(bare.qdd[inside]).all() and np.isnan(bare.tau_l[inside]).all()
+    np.testing.assert_array_equal(bare.qdd[~inside], full.qdd[~inside])
+    assert bare.metadata["record_acceleration"] is False
