@@ -116,3 +116,65 @@ def test_a_call_in_a_forked_process_is_the_call_here():
     failing = start_call(_power, "x", p=2)
     with pytest.raises(TypeError):
         failing.result()
+
+
+def _killed(how):
+    import os
+    import signal
+
+    if how == "exit":
+        os._exit(3)   # as a crash that skips the interpreter's clean-up
+    os.kill(os.getpid(), getattr(signal, how))
+
+
+def _unpicklable():
+    return lambda: None
+
+
+def _open_fds():
+    import os
+
+    return sorted(os.listdir("/proc/self/fd"))
+
+
+def _result_or_hang(job):
+    """``job.result()``'s exception, or None when it has not returned within a minute (the call ends in
+    milliseconds: a minute without an answer is a wait without end)."""
+    import threading
+
+    out = []
+
+    def wait():
+        try:
+            job.result()
+        except BaseException as exc:   # noqa: BLE001
+            out.append(exc)
+
+    thread = threading.Thread(target=wait, daemon=True)
+    thread.start()
+    thread.join(60.0)
+    return out[0] if out else None
+
+
+@pytest.mark.skipif(not Path("/proc/self/fd").is_dir(), reason="counts open files in /proc")
+def test_a_forked_call_that_dies_or_fails_reaches_the_caller_and_leaves_nothing_open():
+    import multiprocessing
+    import signal
+
+    from dfl.sweep.points import start_call
+
+    fds = _open_fds()
+    # killed (the OOM killer, a crash in compiled code): an error with its signal, not a wait without end
+    for how, code in (("SIGKILL", -signal.SIGKILL), ("exit", 3)):
+        err = _result_or_hang(start_call(_killed, how))
+        assert isinstance(err, ChildProcessError) and f"exit code {code})" in str(err), err
+    # a value that cannot be sent back, and the function's own exception with the forked traceback
+    err = _result_or_hang(start_call(_unpicklable))
+    assert isinstance(err, RuntimeError) and "value cannot be sent back" in str(err), err
+    err = _result_or_hang(start_call(_power, "x", p=2))
+    assert isinstance(err, TypeError) and "_power" in str(err.__cause__), err
+    # cancelled while it runs: the process ends
+    sleeping = start_call(__import__("time").sleep, 600.0)
+    sleeping.cancel()
+    sleeping.cancel()
+    assert multiprocessing.active_children() == [] and _open_fds() == fds

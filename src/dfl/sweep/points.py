@@ -32,6 +32,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import traceback
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -235,45 +236,89 @@ class Pending:
         self._job.cancel()
 
 
-#: What the forked process of :func:`start_call` runs: (function, args, kwargs).
-_CALL_STATE: tuple = ()
+class _RemoteTraceback(Exception):
+    """The traceback of an exception raised in the forked process (the ``__cause__`` of it here)."""
+
+    def __str__(self) -> str:
+        return str(self.args[0])
 
 
-def _call_init(fn: Callable, args: tuple, kwargs: dict) -> None:
-    global _CALL_STATE
+def _call_child(conn, fn: Callable, args: tuple, kwargs: dict) -> None:
+    """The forked process of :func:`start_call`: ``fn(*args, **kwargs)``, its value or its exception
+    sent back through ``conn`` (the write end of a pipe)."""
     signal.signal(signal.SIGTERM, signal.SIG_DFL)    # as _worker_init
-    _CALL_STATE = (fn, args, kwargs)
-
-
-def _call_run():
-    fn, args, kwargs = _CALL_STATE
-    return fn(*args, **kwargs)
+    try:
+        message: tuple = ("value", fn(*args, **kwargs))
+    except BaseException as exc:   # noqa: BLE001  (any exception of the call is the caller's)
+        message = ("error", exc, traceback.format_exc())
+    try:
+        conn.send(message)          # pickled first: nothing is written when it cannot be pickled
+    except Exception as exc:        # noqa: BLE001
+        conn.send(("error", RuntimeError(f"the forked call's {message[0]} cannot be sent back: {exc!r}"), ""))
+    finally:
+        conn.close()
 
 
 class CallJob:
-    """``fn(*args, **kwargs)`` under way in a forked process (:func:`start_call`); :meth:`result` waits."""
+    """``fn(*args, **kwargs)`` under way in a forked process (:func:`start_call`); :meth:`result` waits.
 
-    def __init__(self, fn: Callable, args: tuple, kwargs: dict, pool=None) -> None:
-        self._call, self._pool = (fn, args, kwargs), pool
-        self._pending = None if pool is None else pool.apply_async(_call_run)
+    The process sends its value (or exception) back through a pipe and ends; a process that ends
+    without sending (killed, a crash in compiled code) is an error of :meth:`result`, not a wait
+    without end.
+    """
+
+    def __init__(self, fn: Callable, args: tuple, kwargs: dict, fork: bool = False) -> None:
+        self._call = (fn, args, kwargs)
+        self._process: Any = None
+        self._conn: Any = None
+        if fork:
+            ctx = multiprocessing.get_context("fork")
+            self._conn, child_end = ctx.Pipe(duplex=False)
+            self._process = ctx.Process(target=_call_child, args=(child_end, fn, args, kwargs), daemon=True)
+            try:
+                self._process.start()
+            except BaseException:
+                self._conn.close()
+                raise
+            finally:
+                child_end.close()   # the child holds the only write end: its end is the pipe's end
 
     def result(self, progress: Callable | None = None):
-        """The function's value (its exception is raised here); ``progress`` is not used."""
+        """The function's value (its exception is raised here); ``progress`` is not used.
+
+        Raises
+        ------
+        ChildProcessError
+            The forked process ended without sending a value (its exit code in the message).
+        """
         fn, args, kwargs = self._call
-        if self._pool is None:
+        if self._process is None:
             return fn(*args, **kwargs)
         try:
-            assert self._pending is not None
-            return self._pending.get()
+            try:
+                message = self._conn.recv()
+            except EOFError:
+                self._process.join()
+                raise ChildProcessError(f"the forked process of {getattr(fn, '__name__', fn)!s} ended without "
+                                        f"a result (exit code {self._process.exitcode})") from None
+            if message[0] == "error":
+                exc, remote = message[1], message[2]
+                if remote:
+                    raise exc from _RemoteTraceback(remote)
+                raise exc
+            return message[1]
         finally:
             self.cancel()
 
     def cancel(self) -> None:
-        """Stop the process."""
-        if self._pool is not None:
-            self._pool.terminate()
-            self._pool.join()
-            self._pool = None
+        """Stop the process (and close the pipe); nothing happens once :meth:`result` has returned."""
+        if self._process is not None:
+            if self._process.is_alive():
+                self._process.terminate()
+            self._process.join()
+            self._process.close()
+            self._conn.close()
+            self._process = self._conn = None
 
 
 def start_call(fn: Callable, *args, workers: int = 1, **kwargs) -> CallJob:
@@ -284,5 +329,4 @@ def start_call(fn: Callable, *args, workers: int = 1, **kwargs) -> CallJob:
         raise ValueError(f"workers must be 0 or 1, got {workers!r}")
     if workers == 0 or "fork" not in multiprocessing.get_all_start_methods():
         return CallJob(fn, args, kwargs)
-    pool = multiprocessing.get_context("fork").Pool(1, initializer=_call_init, initargs=(fn, args, kwargs))
-    return CallJob(fn, args, kwargs, pool)
+    return CallJob(fn, args, kwargs, fork=True)
