@@ -206,3 +206,36 @@ def test_the_alternating_sign_text_is_for_modes_strictly_within_1e_6_of_minus_on
                                 [z0, z0.conjugate(), 0.3], {}, {})
     assert len(modes) == 2 and all(m.kind == "on unit circle" for m in modes)
     assert not any("alternating sign" in m.description for m in modes)
+
+
+
+@pytest.mark.parametrize("x, other", [(0.01792766530686518, 0.57933146), (0.00882475008138961, 0.50689308)])
+def test_a_double_zero_that_np_roots_gives_as_a_near_real_pair_cancels_a_single_pole_once(x, other):
+    # num = (z - x)^2 (z - other), den = (z - x)(z - 0.2)(z + 0.7): one common root x. np.roots gives
+    # num's double root as x +- jb with b = 4.3e-10, 1.4e-10 (<= 1e-9); den holds one root there, not
+    # the pair (den(x + jb) ~ jb den'(x) passes a residual test at b ~ 1e-10, but the quadratic leaves a
+    # remainder ~ den'(x)). One factor z - x comes off each side: the reduced loop is
+    # (z - x)(z - other) / ((z - 0.2)(z + 0.7)), as for the double root handed in as a pair 1e-10 apart
+    from dfl.design.hidden_modes import _cancel_roots
+
+    num, den = np.poly([x, x, other]), np.poly([x, 0.2, -0.7])
+    r = np.roots(num)
+    assert 0 < np.max(np.abs(r.imag)) <= 1e-9
+    for zeros in ([complex(x, 1e-10), complex(x, -1e-10), other], list(r)):
+        modes, rnum, rden = _cancel_roots(num, den, zeros, {}, {})
+        assert len(modes) == 1 and abs(modes[0].location - x) <= 1e-9 and modes[0].location.imag == 0
+        np.testing.assert_allclose(rden, np.poly([0.2, -0.7]), rtol=1e-9, atol=1e-12)
+        # num's other root x, as the double root's split leaves it (sqrt of the rounding: ~1e-8)
+        np.testing.assert_allclose(np.sort(np.roots(rnum).real), np.sort([x, other]), rtol=0, atol=2e-8)
+
+
+def test_a_pair_that_den_holds_one_root_of_does_not_come_off_as_a_quadratic():
+    # num's double root -0.5 comes out of np.roots as -0.5 +- 2.9e-9 j; den = (z + 0.5)(z - 0.2)(z + 0.7)
+    # passes the residual (8e-10) and distance tests there, but holds one root, not the pair: the quadratic
+    # would leave den = z (its roots 0.2 and -0.7 lost in the discarded remainder). Nothing comes off
+    num, den = np.poly([-0.5, -0.5, 0.3]), np.poly([-0.5, 0.2, -0.7])
+    assert 1e-9 < np.max(np.abs(np.roots(num).imag)) < 1e-8
+    modes, rnum, rden = _find_cancellations(num, den, {}, {})
+    assert modes == []
+    np.testing.assert_array_equal(rnum, num)
+    np.testing.assert_array_equal(rden, den)

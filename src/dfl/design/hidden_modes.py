@@ -4,8 +4,8 @@ The paper (Section VI) cancels the controller pole at ``z = -1`` (Tustin) agains
 the ZOH zero at ``z = -1``; the mode remains, on the unit circle (docs/method.md §6).
 :func:`_find_cancellations` finds every common root of an open loop's numerator and
 denominator (:func:`_cancel_roots`: of the numerator's roots, those that pass a residual and a
-distance test on the denominator, :data:`CANCELLATION_TOL`,
-:data:`CANCELLATION_DISTANCE`), records it as a :class:`HiddenMode` naming the
+distance test on the denominator, :data:`CANCELLATION_TOL`, :data:`CANCELLATION_DISTANCE`, and
+whose factor divides both, :func:`_deflate`), records it as a :class:`HiddenMode` naming the
 elements whose pole and zero cancel, and returns the reduced loop.
 """
 
@@ -71,13 +71,57 @@ def _find_cancellations(num, den, pole_parts: dict, zero_parts: dict):
     return _cancel_roots(num, den, np.roots(num), pole_parts, zero_parts)
 
 
+#: A complex root of num with ``|Im z| <= NEAR_REAL max(1, |z|)`` that den does not hold as a pair
+#: is tried as a double real root ``Re z`` of num (``np.roots`` returns such a root either way).
+NEAR_REAL = 1e-9
+
+
+def _as_integer(z0: complex) -> complex:
+    """A real root within 4 ulp of an integer, as that integer.
+
+    -1, 0, 1 computed as a root carry an ulp of rounding; deflating by the exact integer keeps
+    (z - 1)^2 exact in the reduced loop (discrete_margins evaluates it at omega Ts ~ 1e-6 rad,
+    where the ulp would be 1e-4 of it).
+    """
+    if z0.imag == 0 and abs(z0.real - round(z0.real)) <= 4.0 * np.finfo(float).eps:
+        return complex(float(round(z0.real)), 0.0)
+    return z0
+
+
+def _deflate(num, den, z0: complex):
+    """``(num, den)`` each divided by the factor of ``z0`` (``z - z0``, real; the pair's quadratic,
+    complex) when both hold it; None when one does not; ``"short"`` when a side's degree is below
+    the factor's. A side holds ``z0`` when its residual there is within :data:`CANCELLATION_TOL`, den
+    has a root within :data:`CANCELLATION_DISTANCE` and, for a pair, the quadratic divides it to a
+    remainder within :data:`CANCELLATION_TOL` of its largest coefficient (close to the real axis the
+    residual alone does not tell a pair from one root: ``p(x + jb) ~ jb p'(x)``)."""
+    is_real = z0.imag == 0
+    # (a constant num or den, left by earlier deflations, has relative residual 1 at every z0)
+    if _rel_residual(den, z0) > CANCELLATION_TOL or _rel_residual(num, z0) > CANCELLATION_TOL:
+        return None
+    if _root_distance(den, z0) > CANCELLATION_DISTANCE * max(1.0, abs(z0)):
+        return None  # small residual only because den is flat there (a multiple root nearby)
+    factor = np.array([1.0, -z0.real]) if is_real else np.array([1.0, -2.0 * z0.real, abs(z0) ** 2])
+    if len(den) <= len(factor) - 1 or len(num) <= len(factor) - 1:
+        return "short"
+    out = []
+    for p in (num, den):
+        quotient, remainder = np.polydiv(p, factor)
+        if not is_real and np.max(np.abs(remainder)) > CANCELLATION_TOL * np.max(np.abs(p)):
+            return None
+        out.append(_clean(quotient))
+    return out[0], out[1]
+
+
 def _cancel_roots(num, den, zeros, pole_parts: dict, zero_parts: dict):
     """Deflate num and den by each of the roots ``zeros`` of num that den shares.
 
     ``zeros`` as ``np.roots`` gives them: real roots with an imaginary part of exactly 0,
     complex ones in exact conjugate pairs. A complex root, however close to the real axis,
-    is deflated with its conjugate as one quadratic factor: taken as real it would remove
-    one root of the pair from each side and leave the other (its conjugate is skipped).
+    is deflated with its conjugate as one quadratic factor when both sides hold the pair: taken
+    as real it would remove one root of the pair from each side and leave the other (its
+    conjugate is skipped). One within :data:`NEAR_REAL` of the axis that den does not hold as a
+    pair is num's double real root to rounding: it is tried as the real root ``Re z``.
     Returns (modes, reduced_num, reduced_den).
     """
     num = _trim(np.asarray(num, float))
@@ -87,23 +131,18 @@ def _cancel_roots(num, den, zeros, pole_parts: dict, zero_parts: dict):
     for zn in sorted(zeros, key=lambda z: (abs(z.imag), z.real)):
         if zn.imag < 0:
             continue
-        is_real = zn.imag == 0
-        z0 = complex(zn)
-        if is_real and abs(z0.real - round(z0.real)) <= 4.0 * np.finfo(float).eps:
-            # -1, 0, 1 computed as a root carry an ulp of rounding; deflating by the
-            # exact integer keeps (z - 1)^2 exact in the reduced loop (discrete_margins
-            # evaluates it at omega Ts ~ 1e-6 rad, where the ulp would be 1e-4 of it)
-            z0 = complex(float(round(z0.real)), 0.0)
-        # (a constant num or den, left by earlier deflations, has relative residual 1 at every z0)
-        if _rel_residual(den, z0) > CANCELLATION_TOL or _rel_residual(num, z0) > CANCELLATION_TOL:
+        z0 = _as_integer(complex(zn))
+        deflated = _deflate(num, den, z0)
+        if deflated is None and 0 < zn.imag <= NEAR_REAL * max(1.0, abs(zn)):
+            # a pair this close to the real axis is also a double real root of num to rounding
+            # ((z - x)^2 + b^2 and (z - x)^2 differ by b^2 <= 1e-18 |z|^2): when den does not hold
+            # the pair, one root x of it may cancel (one factor z - x off each side)
+            z0 = _as_integer(complex(zn.real, 0.0))
+            deflated = _deflate(num, den, z0)
+        if deflated is None or isinstance(deflated, str):
             continue
-        if _root_distance(den, z0) > CANCELLATION_DISTANCE * max(1.0, abs(z0)):
-            continue  # small residual only because den is flat there (a multiple root nearby)
-        factor = np.array([1.0, -z0.real]) if is_real else np.array([1.0, -2.0 * z0.real, abs(z0) ** 2])
-        if len(den) <= len(factor) - 1 or len(num) <= len(factor) - 1:
-            continue
-        num = _clean(np.polydiv(num, factor)[0])
-        den = _clean(np.polydiv(den, factor)[0])
+        num, den = deflated
+        is_real = z0.imag == 0
         mag = abs(z0)
         if abs(mag - 1.0) <= UNIT_CIRCLE_TOL:
             kind = "on unit circle"
