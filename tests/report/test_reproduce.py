@@ -2,6 +2,7 @@
 
 import csv
 import json
+import multiprocessing
 
 import numpy as np
 import pytest
@@ -111,6 +112,8 @@ def test_failure_leaves_no_directory(tmp_path, monkeypatch):
     with pytest.raises(RuntimeError, match="figure failed"):
         rp.reproduce(out_dir=out, duration=0.05, long_duration=0.1)
     assert list(tmp_path.iterdir()) == []
+    # the forked processes (the table's workers, the inductance study's, the CSV files' and figures') are ended
+    assert multiprocessing.active_children() == []
 
 
 def test_a_failed_csv_file_leaves_no_directory(tmp_path, monkeypatch):
@@ -124,6 +127,7 @@ def test_a_failed_csv_file_leaves_no_directory(tmp_path, monkeypatch):
     with pytest.raises(OSError, match="disk full"):
         rp.reproduce(out_dir=tmp_path / "out", duration=0.05, long_duration=0.1)
     assert list(tmp_path.iterdir()) == []
+    assert multiprocessing.active_children() == []
 
 
 def test_output_dir_that_is_a_file_fails_before_work(tmp_path, monkeypatch):
