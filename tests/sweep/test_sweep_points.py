@@ -178,3 +178,20 @@ def test_a_forked_call_that_dies_or_fails_reaches_the_caller_and_leaves_nothing_
     sleeping.cancel()
     sleeping.cancel()
     assert multiprocessing.active_children() == [] and _open_fds() == fds
+
+
+def _dies_at_point_1(study, i, outcomes):
+    if i == 1:
+        _killed("SIGKILL")
+    return _max_error(study, i, outcomes)
+
+
+def test_a_killed_points_worker_reaches_the_caller():
+    # a worker killed while it runs a point: the pool replaces it and loses the point; result() raises
+    # instead of waiting for it without end, and the workers are ended
+    import multiprocessing
+
+    ctx = points_context(STUDY, [{}, {}, {}], [[0.05]] * 3)
+    err = _result_or_hang(start_points(ctx, _dies_at_point_1, workers=2))
+    assert isinstance(err, ChildProcessError) and f"exit code {-__import__('signal').SIGKILL})" in str(err), err
+    assert multiprocessing.active_children() == []

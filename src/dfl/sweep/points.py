@@ -136,6 +136,10 @@ def _worker_run(i: int) -> list:
     return run_points(ctx, i, i + 1, reduce)
 
 
+#: How often (s) :meth:`PointsJob.result` looks whether a worker died while it waits for the next result.
+_POLL_S = 0.2
+
+
 class PointsJob:
     """Points running (or to run, in this process) under :func:`start_points`; :meth:`result` waits."""
 
@@ -160,7 +164,7 @@ class PointsJob:
                     progress(done / total)
         else:
             try:
-                for part in self._pending:
+                for part in self._parts():
                     for j, row in part:
                         rows[j] = row
                     done += 1
@@ -174,6 +178,21 @@ class PointsJob:
                 self._pool = None
         self._results = rows
         return rows
+
+    def _parts(self):
+        """The workers' results as they come; a worker that ended without its result (killed, a crash
+        in compiled code) raises ChildProcessError: the pool starts a new worker but loses the task."""
+        workers = list(self._pool._pool)   # the pool's workers as started (a dead one is replaced)
+        while True:
+            try:
+                yield self._pending.next(timeout=_POLL_S)
+            except StopIteration:
+                return
+            except multiprocessing.TimeoutError:
+                dead = [w for w in workers if w.exitcode is not None]
+                if dead:
+                    raise ChildProcessError(f"a worker process of the points ended without its result "
+                                            f"(exit code {dead[0].exitcode})") from None
 
     def cancel(self) -> None:
         """Stop the workers (a job whose result is not wanted any more)."""
