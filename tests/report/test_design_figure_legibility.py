@@ -253,7 +253,9 @@ def _texts(a, renderer):
 def test_tick_labels_do_not_overlap_and_mark_at_least_two_intervals(z_plane, design):
     """On every axis of the three figures and the zoom, the tick labels inside the view are apart
     (adjacent boxes do not overlap) and there are at least three, so a reader sees the step of the
-    scale; the zoom's also stay inside the zoom's height or width (no label beyond its axes)."""
+    scale. (The zoom's end labels on x stand half a label, ~15 px, beyond its box, as tick labels
+    centred on the view's ends do: test_the_zoom_lies_inside_the_figure_and_covers_nothing_of_the_main_axes
+    keeps them inside the main axes and off its legend and markers.)"""
     figs = [z_plane[0], _drawn(plot_closed_loop_bode(design))[0], _drawn(plot_step_comparison(design))[0]]
     for fig in figs:
         renderer = fig.canvas.get_renderer()
