@@ -15,29 +15,11 @@ from matplotlib.markers import MarkerStyle
 from matplotlib.text import Text
 from matplotlib.transforms import Bbox
 
-from dfl.design import analyze_drive_loops, run_design
 from dfl.report.design_figures import plot_closed_loop_bode, plot_step_comparison, plot_z_plane
 from dfl.report.figures import save_figure
-from dfl.report.reproduce import hold_pose
-from dfl.study import builtin_study_path, load_study
 
 #: The dpi of the saved PNGs: the figures are read at this resolution.
 DPI = inspect.signature(save_figure).parameters["dpi"].default
-
-
-@pytest.fixture(scope="module")
-def study():
-    return load_study(builtin_study_path("puma560"))
-
-
-@pytest.fixture(scope="module")
-def design(study):
-    return run_design(study.design_spec())
-
-
-@pytest.fixture(scope="module")
-def drive(study, design):
-    return analyze_drive_loops(design, study.plant(), hold_pose(study), velocity=study.simulation_options().velocity)
 
 
 def _drawn(fig):

@@ -6,26 +6,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from dfl.design import DesignSpec, analyze_drive_loops, run_design
+from dfl.design import DesignSpec, run_design
 from dfl.report import figures as simfig
 from dfl.report.design_figures import plot_closed_loop_bode, plot_z_plane
-from dfl.report.reproduce import hold_pose
-from dfl.study import builtin_study_path, load_study
-
-
-@pytest.fixture(scope="module")
-def study():
-    return load_study(builtin_study_path("puma560"))
-
-
-@pytest.fixture(scope="module")
-def design(study):
-    return run_design(study.design_spec())
-
-
-@pytest.fixture(scope="module")
-def drive(study, design):
-    return analyze_drive_loops(design, study.plant(), hold_pose(study), velocity=study.simulation_options().velocity)
 
 
 def test_coinciding_joints_groups():
