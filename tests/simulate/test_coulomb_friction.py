@@ -9,6 +9,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from dfl.models.motors import Motors
+from held_intervals import interval_errors
 from dfl.models.plant import Plant
 from dfl.simulate import bundles, kernels
 from dfl.simulate.engine import double_integrator_plant
@@ -104,18 +105,9 @@ def test_limit_cycle_intervals_against_lsoda():
     N = 5
     r = cell.simulate_digital(duration=3.1, output="dense", points_per_interval=N)
     plant, _ = cell.simulation_plants()
-    n = 6
-    dq = dqd = 0.0
     for k in range(300, 310):
-        rows = slice(k * N, (k + 1) * N + 1)
-        x0 = np.concatenate([r.q[k * N], r.qd[k * N]])
         # the limit cycle: every joint reverses in the interval, every voltage at the limit
-        assert np.all(np.sign(r.qd[(k + 1) * N]) != np.sign(x0[n:]))
-        V = r.V_applied_samples[k]
-        assert np.all(np.abs(V) == 40.0)
-        t = r.t[rows]
-        sol = solve_ivp(lambda _, y: plant.state_derivative(y, V), (t[0], t[-1]), x0, method="LSODA",
-                        rtol=1e-12, atol=1e-14, t_eval=t)
-        dq = max(dq, np.abs(sol.y[:n].T - r.q[rows]).max())
-        dqd = max(dqd, np.abs(sol.y[n:].T - r.qd[rows]).max())
+        assert np.all(np.sign(r.qd[(k + 1) * N]) != np.sign(r.qd[k * N]))
+        assert np.all(np.abs(r.V_applied_samples[k]) == 40.0)
+    dq, dqd = interval_errors(r, plant, N, range(300, 310), method="LSODA", rtol=1e-12, atol=1e-14)
     assert dq <= 3e-13 and dqd <= 6e-11

@@ -6,6 +6,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import dfl
+from held_intervals import interval_errors
 from dfl.design.discretize import discretize_pd
 from dfl.simulate import SimulationDiverged, bundles, kernels, simulate_digital, simulate_digital_horizons
 
@@ -44,17 +45,7 @@ def test_dense_points_against_a_tight_reference(puma, friction_puma, gains, pape
     N = 5
     r = simulate_digital(friction_puma, ctrl, gains, paper_traj, 0.3, output="dense", points_per_interval=N,
                          controller_plant=puma, integrator=integrator)
-    n = 6
-    dq = dqd = 0.0
-    for k in range(r.t_samples.size):
-        rows = slice(k * N, (k + 1) * N + 1)
-        x0 = np.concatenate([r.q[k * N], r.qd[k * N]])
-        V = r.V_applied_samples[k]
-        t = r.t[rows]
-        sol = solve_ivp(lambda _, y: friction_puma.state_derivative(y, V), (t[0], t[-1]), x0, method="DOP853",
-                        rtol=1e-13, atol=1e-13, t_eval=t)
-        dq = max(dq, np.abs(sol.y[:n].T - r.q[rows]).max())
-        dqd = max(dqd, np.abs(sol.y[n:].T - r.qd[rows]).max())
+    dq, dqd = interval_errors(r, friction_puma, N, range(r.t_samples.size), method="DOP853", rtol=1e-13, atol=1e-13)
     assert dq <= 1e-11 and dqd <= 1e-9
 
 
