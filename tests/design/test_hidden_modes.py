@@ -239,3 +239,44 @@ def test_a_pair_that_den_holds_one_root_of_does_not_come_off_as_a_quadratic():
     assert modes == []
     np.testing.assert_array_equal(rnum, num)
     np.testing.assert_array_equal(rden, den)
+
+
+@pytest.mark.parametrize("x, b, cancels", [(0.5, 0.9e-9, True), (0.5, 1.5e-9, False),
+                                           (3.0, 2.0e-9, True), (3.0, 3.5e-9, False)])
+def test_a_near_real_pair_is_tried_as_a_double_real_root_only_within_near_real(x, b, cancels):
+    # num = (z - x)^2 (z - 0.3) with its double root handed in as the pair x +- jb, den = (z - x)(z - 0.2)
+    # (z + 0.7): den holds one root x, not the pair, so the pair itself does not come off. Within
+    # NEAR_REAL max(1, |x|) of the axis (1e-9 at |x| = 0.5, 3e-9 at |x| = 3) the pair is num's double root
+    # to rounding and one factor z - x cancels; beyond it the pair is a complex pair and nothing cancels
+    from dfl.design.hidden_modes import NEAR_REAL, _cancel_roots
+
+    assert (b <= NEAR_REAL * max(1.0, x)) == cancels
+    num, den = np.poly([x, x, 0.3]), np.poly([x, 0.2, -0.7])
+    modes, rnum, rden = _cancel_roots(num, den, [complex(x, b), complex(x, -b), 0.3], {}, {})
+    if cancels:
+        assert [m.location for m in modes] == [complex(x, 0.0)]
+        np.testing.assert_allclose(rnum, np.poly([x, 0.3]), rtol=1e-13, atol=1e-14)
+        np.testing.assert_allclose(rden, np.poly([0.2, -0.7]), rtol=1e-13, atol=1e-14)
+    else:
+        assert modes == []
+        np.testing.assert_array_equal(rnum, num)
+        np.testing.assert_array_equal(rden, den)
+
+
+@pytest.mark.parametrize("scale_num, scale_den", [(1e6, 1e3), (1e-6, 1e-3), (1e6, 1e-6)])
+def test_a_common_pair_cancels_whatever_the_scale_of_num_and_den(scale_num, scale_den):
+    # a loop's transfer function is the same with num and den scaled: the pair's cancellation (residual,
+    # distance and the quadratic's remainder, each relative to the polynomial's size) must not depend on it
+    from dfl.design.hidden_modes import _cancel_roots
+
+    z0 = 0.8 * np.exp(0.7j)
+    pair = [1.0, -2.0 * z0.real, abs(z0) ** 2]
+    num = scale_num * np.polymul(pair, [1.0, -0.3])
+    den = scale_den * np.polymul(pair, np.poly([0.2, 0.7]))
+    # the roots as np.roots computes them: the pair's quadratic then differs from num's and den's
+    # factor by rounding, and the remainder of the division is that rounding times the scale
+    modes, rnum, rden = _cancel_roots(num, den, np.roots(num), {}, {})
+    assert len(modes) == 2 and all(abs(m.location - z) < 1e-14 for m, z in
+                                   zip(sorted(modes, key=lambda m: m.location.imag), (z0.conjugate(), z0)))
+    np.testing.assert_allclose(rnum, scale_num * np.array([1.0, -0.3]), rtol=1e-13)
+    np.testing.assert_allclose(rden, scale_den * np.poly([0.2, 0.7]), rtol=1e-13)
