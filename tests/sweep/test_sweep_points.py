@@ -195,3 +195,44 @@ def test_a_killed_points_worker_reaches_the_caller():
     err = _result_or_hang(start_points(ctx, _dies_at_point_1, workers=2))
     assert isinstance(err, ChildProcessError) and f"exit code {-__import__('signal').SIGKILL})" in str(err), err
     assert multiprocessing.active_children() == []
+
+
+_CALLS: list = []
+
+
+def _record_call(x):
+    _CALLS.append(x)
+    return [x, len(_CALLS)]
+
+
+def _fail_call():
+    _CALLS.append("failed")
+    raise ValueError("bad value of the forked call")
+
+
+@pytest.mark.parametrize("workers", [0, 1])
+def test_a_call_gives_its_result_once_and_a_cancelled_call_none(workers):
+    # a second result() is the first one's value (or exception), the function not run again (forked:
+    # it never runs in this process); a call cancelled before its result was asked for says so
+    # instead of running the function here
+    from dfl.sweep.points import start_call
+
+    _CALLS.clear()
+    job = start_call(_record_call, 7, workers=workers)
+    first = job.result()
+    assert job.result() is first and first == [7, 1]
+    assert _CALLS == ([7] if workers == 0 else [])
+    _CALLS.clear()
+    job = start_call(_fail_call, workers=workers)
+    with pytest.raises(ValueError, match="bad value") as first_error:
+        job.result()
+    with pytest.raises(ValueError) as second_error:
+        job.result()
+    assert second_error.value is first_error.value
+    assert _CALLS == (["failed"] if workers == 0 else [])
+    _CALLS.clear()
+    job = start_call(_record_call, 8, workers=workers)
+    job.cancel()
+    with pytest.raises(RuntimeError, match="_record_call was cancelled"):
+        job.result()
+    assert _CALLS == []

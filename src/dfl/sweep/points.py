@@ -290,6 +290,8 @@ class CallJob:
         self._call = (fn, args, kwargs)
         self._process: Any = None
         self._conn: Any = None
+        self._outcome: tuple | None = None    # ("value", v) or ("error", exc) once result() has run
+        self._cancelled = False
         if fork:
             ctx = multiprocessing.get_context("fork")
             self._conn, child_end = ctx.Pipe(duplex=False)
@@ -305,12 +307,30 @@ class CallJob:
     def result(self, progress: Callable | None = None):
         """The function's value (its exception is raised here); ``progress`` is not used.
 
+        A second call gives the same value (or raises the same exception) without running
+        the function again.
+
         Raises
         ------
         ChildProcessError
             The forked process ended without sending a value (its exit code in the message).
+        RuntimeError
+            The job was cancelled before its result was asked for.
         """
+        if self._outcome is None:
+            try:
+                self._outcome = ("value", self._wait())
+            except Exception as exc:
+                self._outcome = ("error", exc)
+        if self._outcome[0] == "error":
+            raise self._outcome[1]
+        return self._outcome[1]
+
+    def _wait(self):
         fn, args, kwargs = self._call
+        if self._cancelled:
+            raise RuntimeError(f"the call of {getattr(fn, '__name__', fn)!s} was cancelled before its result "
+                               "was asked for")
         if self._process is None:
             return fn(*args, **kwargs)
         try:
@@ -327,10 +347,15 @@ class CallJob:
                 raise exc
             return message[1]
         finally:
-            self.cancel()
+            self._stop()
 
     def cancel(self) -> None:
         """Stop the process (and close the pipe); nothing happens once :meth:`result` has returned."""
+        if self._outcome is None:
+            self._cancelled = True
+        self._stop()
+
+    def _stop(self) -> None:
         if self._process is not None:
             if self._process.is_alive():
                 self._process.terminate()
