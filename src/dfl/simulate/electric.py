@@ -75,7 +75,7 @@ from .loop_status import (
     STATUS_QD_BOUND,
     STATUS_STEP_UNDERFLOW,
 )
-from .plant_rhs import _continuous_law
+from .plant_rhs import _continuous_law, _coulomb_friction
 
 __all__ = ["rhs_electric", "integrate_held_electric", "electric_bundle", "electric_scratch", "electric_dynamics",
            "digital_run_electric", "continuous_run_electric"]
@@ -145,19 +145,7 @@ def rhs_electric(x, dyn, out):
         else:
             cur = (V[j] - kbr[j] * qd) / R[j]
             out[2 * n + j] = 0.0
-        fr = 0.0
-        if cpos[j] != 0.0 or cneg[j] != 0.0:
-            level = cpos[j] if qd >= 0.0 else -cneg[j]
-            if band > 0.0:
-                s = np.tanh(qd / band)
-            elif qd > 0.0:
-                s = 1.0
-            elif qd < 0.0:
-                s = -1.0
-            else:
-                s = 0.0
-            fr = level * s
-        tau[j] = kmr[j] * cur - bmr[j] * qd - fr
+        tau[j] = kmr[j] * cur - bmr[j] * qd - _coulomb_friction(cpos[j], cneg[j], band, qd)
         out[j] = qd
     work = P.work
     q = x[:n]

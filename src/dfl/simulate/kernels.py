@@ -68,7 +68,7 @@ from ..models.compiled import (  # noqa: F401
     _rnea_core,
     _zero_unrelated,
 )
-from . import dop853_advance, dop853_step, plant_rhs
+from . import dop853_advance, dop853_step, loop_status, plant_rhs
 from ._dop853_tableau import _A, _A_EXTRA, _B, _C, _C_EXTRA, _D, _E3, _E5, _NST  # noqa: F401
 from .bundles import (  # noqa: F401
     WORK_ERROR_3,
@@ -138,14 +138,7 @@ from .plant_rhs import (  # noqa: F401
 _configure_numba_cache()   # before the @njit(cache=True) decorators below (the modules above ran it too)
 
 __all__ = [
-    "STATUS_OK",
-    "STATUS_NONFINITE",
-    "STATUS_Q_BOUND",
-    "STATUS_QD_BOUND",
-    "STATUS_STEP_UNDERFLOW",
-    "STATUS_NOT_PD",
-    "STATUS_MAX_STEPS",
-    "STATUS_TEXT",
+    *loop_status.__all__,
     "digital_run",
     "continuous_run",
     "plant_acceleration",

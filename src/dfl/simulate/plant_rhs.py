@@ -99,6 +99,25 @@ def _chol_apply(L, b):
 
 
 @numba.njit(cache=True, inline="always")
+def _coulomb_friction(pos, neg, band, w):
+    """Coulomb friction torque [N m] of one joint at velocity ``w`` [rad/s]: ``pos`` (``w >= 0``) or
+    ``-neg`` times ``tanh(w / band)``, or times ``sign(w)`` when ``band`` is 0 (the compiled form of
+    :meth:`dfl.models.motors.Motors.coulomb_torque`, with the levels reflected to the joint)."""
+    if pos == 0.0 and neg == 0.0:
+        return 0.0
+    level = pos if w >= 0.0 else -neg
+    if band > 0.0:
+        s = np.tanh(w / band)
+    elif w > 0.0:
+        s = 1.0
+    elif w < 0.0:
+        s = -1.0
+    else:
+        s = 0.0
+    return level * s
+
+
+@numba.njit(cache=True, inline="always")
 def _joint_torque(P, qd, V, out):
     """``out <- gain V - Dm qd - tau_coulomb(qd)`` [N m], the plant's applied joint torque."""
     n = qd.shape[0]
@@ -108,20 +127,7 @@ def _joint_torque(P, qd, V, out):
     cneg = P.coulomb_neg
     band = P.coulomb_band
     for i in range(n):
-        fr = 0.0
-        if cpos[i] != 0.0 or cneg[i] != 0.0:
-            w = qd[i]
-            level = cpos[i] if w >= 0.0 else -cneg[i]
-            if band > 0.0:
-                s = np.tanh(w / band)
-            elif w > 0.0:
-                s = 1.0
-            elif w < 0.0:
-                s = -1.0
-            else:
-                s = 0.0
-            fr = level * s
-        out[i] = gain[i] * V[i] - Dm[i] * qd[i] - fr
+        out[i] = gain[i] * V[i] - Dm[i] * qd[i] - _coulomb_friction(cpos[i], cneg[i], band, qd[i])
 
 
 @numba.njit(cache=True, inline="always")
