@@ -68,6 +68,16 @@ _KINK_MIN_FRACTION = 1e-6
 _EXP_STEP_LIMIT = 700.0
 
 
+@numba.njit(cache=True, inline="always")
+def _fail(info, finfo, status, t):
+    """Record a failed integration: ``info[0] = status``, no joint named (``info[1] = -1``), the
+    failure time ``finfo[0] = t`` [s]; returns ``status``."""
+    info[0] = status
+    info[1] = -1
+    finfo[0] = t
+    return status
+
+
 @njit_borrowed
 def _rms_scaled(a, y, rtol, atol):
     s = 0.0
@@ -378,16 +388,10 @@ def _advance(t0, span, restart, dyn, law, IF, it, dense):
         rejected = False
         while True:
             if h_try < min_step:
-                info[0] = STATUS_STEP_UNDERFLOW
-                info[1] = -1
-                finfo[0] = t0 + tau
-                return STATUS_STEP_UNDERFLOW
+                return _fail(info, finfo, STATUS_STEP_UNDERFLOW, t0 + tau)
             err, ok = _dop853_step(t0 + tau, h_try, dyn, law, IF, it)
             if not ok:
-                info[0] = STATUS_NOT_PD
-                info[1] = -1
-                finfo[0] = t0 + tau
-                return STATUS_NOT_PD
+                return _fail(info, finfo, STATUS_NOT_PD, t0 + tau)
             if err < 1.0:
                 h_next = h_try * _accepted_factor(err, rejected)
                 break
@@ -406,10 +410,7 @@ def _advance(t0, span, restart, dyn, law, IF, it, dense):
             sub = span / n_dense
             if j_out < n_dense and j_out * sub <= tau_new:
                 if not _dense_prepare(t0 + tau, h_try, dyn, law, IF, it, dense[3], dense[4]):
-                    info[0] = STATUS_NOT_PD
-                    info[1] = -1
-                    finfo[0] = t0 + tau
-                    return STATUS_NOT_PD
+                    return _fail(info, finfo, STATUS_NOT_PD, t0 + tau)
                 while j_out < n_dense and j_out * sub <= tau_new:
                     o = dense[2] + j_out
                     y = out.x[o]
@@ -419,10 +420,7 @@ def _advance(t0, span, restart, dyn, law, IF, it, dense):
                         ok = _rhs(t0 + j_out * sub, y, dyn, law, fo)
                         stats[0] += 1
                         if not ok:
-                            info[0] = STATUS_NOT_PD
-                            info[1] = -1
-                            finfo[0] = t0 + j_out * sub
-                            return STATUS_NOT_PD
+                            return _fail(info, finfo, STATUS_NOT_PD, t0 + j_out * sub)
                         for i in range(n):
                             out.qdd[o, i] = fo[n + i]
                     else:
@@ -452,10 +450,7 @@ def _advance(t0, span, restart, dyn, law, IF, it, dense):
         # a step cut short (to land on t1 or on a friction kink) keeps the previous proposal if that is larger
         h = max(h_next, h) if (clipped or cut) else h_next
         if steps > _MAX_STEPS_PER_INTERVAL:
-            info[0] = STATUS_MAX_STEPS
-            info[1] = -1
-            finfo[0] = t0 + tau
-            return STATUS_MAX_STEPS
+            return _fail(info, finfo, STATUS_MAX_STEPS, t0 + tau)
     hstate[0] = h
     return STATUS_OK
 

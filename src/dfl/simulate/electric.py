@@ -64,7 +64,7 @@ from .bundles import (
     ElectricScratch,
     scratch,
 )
-from .dop853_advance import _MAX_STEPS_PER_INTERVAL, _SAFETY, _accepted_factor, _rejected_factor
+from .dop853_advance import _MAX_STEPS_PER_INTERVAL, _SAFETY, _accepted_factor, _fail, _rejected_factor
 from .kernels import _controller_sample, _record_output
 from .loop_status import (
     STATUS_MAX_STEPS,
@@ -302,16 +302,10 @@ def _advance(t0, span, restart, dyn, law, it):
         rejected = False
         while True:
             if h_try < min_step:
-                info[0] = STATUS_STEP_UNDERFLOW
-                info[1] = -1
-                finfo[0] = t0 + tloc
-                return STATUS_STEP_UNDERFLOW
+                return _fail(info, finfo, STATUS_STEP_UNDERFLOW, t0 + tloc)
             err, ok = _step(t0 + tloc, tloc, h_try, dyn, law, it)
             if not ok:
-                info[0] = STATUS_NOT_PD
-                info[1] = -1
-                finfo[0] = t0 + tloc
-                return STATUS_NOT_PD
+                return _fail(info, finfo, STATUS_NOT_PD, t0 + tloc)
             if err < 1.0:
                 h_next = h_try * _accepted_factor(err, rejected)
                 break
@@ -343,10 +337,7 @@ def _advance(t0, span, restart, dyn, law, it):
             first = False
         h = max(h_next, h) if clipped else h_next
         if steps > _MAX_STEPS_PER_INTERVAL:
-            info[0] = STATUS_MAX_STEPS
-            info[1] = -1
-            finfo[0] = t0 + tloc
-            return STATUS_MAX_STEPS
+            return _fail(info, finfo, STATUS_MAX_STEPS, t0 + tloc)
     hstate[0] = h
     return STATUS_OK
 
