@@ -28,21 +28,20 @@ def test_wait_line_returns_on_eof_and_on_timeout():
     os.close(w)
 
 
-def test_the_plant_side_compiles_the_integrator_specialization_the_digital_loop_calls():
-    # digital_run calls _advance with the constant restart=True, which numba types as
-    # Literal[bool](True): the precompile must make that specialization, not one typed bool (a
-    # call from Python) that no loop uses; after it, a digital run adds no _advance specialization
-    from numba import types
-
-    from dfl.simulate import kernels as k
+def test_the_plant_side_compiles_the_integrator_pieces_with_the_digital_loops_types():
+    # the step loop (dop853_advance._advance) is inlined into digital_run; the pieces of the
+    # integrator compiled on their own must be made with exactly the argument types the loop
+    # passes (not, say, a bool where the loop passes a constant): after the plant side, a
+    # digital run adds no specialization of any of them
+    from dfl.simulate import dop853_advance as a
     from dfl.study import builtin_study_path, load_study
 
+    pieces = (a._dop853_step, a._initial_step, a._dense_prepare, a._dense_state)
     study = load_study(builtin_study_path("puma560"))
     plant, model = study.simulation_plants()
     for _ in pc.compile_plant_side(plant, model):
         pass
-    made = set(k._advance.signatures)
-    assert any(sig[2] == types.literal(True) for sig in made)
-    assert not any(sig[2] == types.boolean for sig in made)
+    made = {piece.__name__: set(piece.signatures) for piece in pieces}
+    assert all(len(sigs) >= 1 for sigs in made.values())
     study.simulate_digital(duration=5 * study.simulation_options().Ts_s, output="dense")
-    assert set(k._advance.signatures) == made
+    assert {piece.__name__: set(piece.signatures) for piece in pieces} == made

@@ -32,7 +32,8 @@ if TYPE_CHECKING:   # matplotlib is imported by inductance_figure: the study's w
     from matplotlib.figure import Figure
 
 __all__ = ["ASSUMED_TIME_CONSTANT_S", "SWEEP_TIME_CONSTANTS_S", "ERROR_CHANGE_LIMIT", "inductance_study",
-           "inductance_section", "inductance_figure", "insert_section", "add_to_report", "FIGURE_FILE"]
+           "inductance_section", "inductance_figure", "insert_section", "add_to_report", "FIGURE_FILE",
+           "compile_kernels"]
 
 #: Electrical time constant L/R assumed when the study gives no inductance, s (iron-core PM DC
 #: servo motors of the PUMA 560's size; no public source gives the PUMA's, see the study file).
@@ -58,6 +59,37 @@ def _run(plant, model, ctrl, traj, duration, opts):
         return run, None
     except SimulationDiverged as exc:
         return exc.partial_result, classify_failure(exc)
+
+
+def _plants(study, opts):
+    """The true plant without and with inductance, the controller's model (``L = 0``), ``L`` (H) and its source."""
+    plant0, model = study.simulation_plants(opts)
+    m = plant0.motors
+    if m.has_inductance:
+        L, source = np.asarray(m.L, float), "study"
+        plant0 = plant0.with_motors(m.replace(L=0.0))
+    else:
+        L, source = np.asarray(m.R, float) * ASSUMED_TIME_CONSTANT_S, "assumed"
+    model = model.with_motors(model.motors.replace(L=0.0))   # the controller keeps the paper's L = 0
+    return plant0, plant0.with_motors(plant0.motors.replace(L=L)), model, L, source
+
+
+def compile_kernels(study) -> None:
+    """Compile the kernels of :func:`inductance_study`'s runs, without its work.
+
+    One sample of the stable design's run without and with inductance (results dropped):
+    the held-voltage integrators of :func:`dfl.simulate.sampled.simulate_sampled` with the
+    argument types of the study's runs. ``dfl reproduce`` calls it while a cold cache's
+    digital loop is still being compiled in another process, so that the forked process
+    of :func:`inductance_study` finds them compiled.
+    """
+    from ..design.discretize import discretize_pd
+
+    opts = study.simulation_options()
+    plant0, plantL, model, _, _ = _plants(study, opts)
+    ctrl = discretize_pd(study.gains(), Ts=opts.Ts_s, method=_STABLE_METHOD)
+    for plant in (plant0, plantL):
+        _run(plant, model, ctrl, study.trajectory(), opts.Ts_s, opts)
 
 
 def inductance_study(study, *, duration: float | None = None, sweep=SWEEP_TIME_CONSTANTS_S) -> dict:
@@ -94,16 +126,8 @@ def inductance_study(study, *, duration: float | None = None, sweep=SWEEP_TIME_C
         raise ValueError(f"sweep: every L/R must be > 0 s, got {list(sweep)}")
     opts = study.simulation_options()
     T = opts.duration_s if duration is None else float(duration)
-    plant0, model = study.simulation_plants(opts)
-    m = plant0.motors
-    if m.has_inductance:
-        L, source = np.asarray(m.L, float), "study"
-        plant0 = plant0.with_motors(m.replace(L=0.0))
-    else:
-        L, source = np.asarray(m.R, float) * ASSUMED_TIME_CONSTANT_S, "assumed"
-    model = model.with_motors(model.motors.replace(L=0.0))   # the controller keeps the paper's L = 0
-    R = np.asarray(m.R, float)
-    plantL = plant0.with_motors(plant0.motors.replace(L=L))
+    plant0, plantL, model, L, source = _plants(study, opts)
+    R = np.asarray(plant0.motors.R, float)
     gains = study.gains()
     pose = hold_pose(study, T)
     traj = study.trajectory()

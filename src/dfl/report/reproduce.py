@@ -185,7 +185,7 @@ def _stage(progress, text: str, fraction: float) -> None:
 
 def run_paper_scenario(study=None, *, duration: float | None = None, backend: str = "compiled",
                        progress=None, precompile="auto", long_duration: float | None = LONG_DURATION_S,
-                       check_joint_limits: bool | None = None, on_digital_ready=None):
+                       check_joint_limits: bool | None = None, on_digital_ready=None, while_compiling=None):
     """Design and the runs of the paper (at its horizon and over a long one), without writing anything.
 
     Parameters
@@ -210,7 +210,12 @@ def run_paper_scenario(study=None, *, duration: float | None = None, backend: st
         Called once, after the first digital run, when this process holds the digital loop's
         compiled kernels (a process forked then inherits them: :func:`reproduce` starts the
         perturbation table's workers there). Without a precompiling child the digital runs
-        come first, so that this happens early; the runs are the same in any order.
+        come first, so that this happens early; with one the continuous runs come first (they
+        do not need the child's kernels). The runs are the same in any order.
+    while_compiling : callable(), optional
+        Called once, before the first digital run, if the precompiling child is still
+        compiling then: what this process can compile meanwhile (:func:`reproduce` compiles
+        the inductance section's kernels there).
 
     Returns
     -------
@@ -262,10 +267,15 @@ def run_paper_scenario(study=None, *, duration: float | None = None, backend: st
             parent_handshake(precompile, study)
         except Exception:  # only an optimization: the loops compile what they do not find
             pass
-    if precompile is None:   # nothing to wait for: the digital runs first (see on_digital_ready)
-        steps.sort(key=lambda step: step[1] is None)
+    # nothing to wait for: the digital runs first (see on_digital_ready); else the continuous ones
+    steps.sort(key=lambda step: (step[1] is None) == (precompile is None))
     for i, (name, method, T) in enumerate(steps):
         if method is not None and precompile is not None:
+            if while_compiling is not None and precompile.poll() is None:
+                try:
+                    while_compiling()
+                except Exception:  # only an optimization: the kernels compile where they are needed
+                    pass
             try:
                 precompile.wait(timeout=300)
             except subprocess.TimeoutExpired:
@@ -411,11 +421,17 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
                       time.perf_counter()))
         table.append(start_call(inductance_study, study, duration=duration, workers=0 if workers == 0 else 1))
 
+    def compile_inductance():
+        from .inductance import compile_kernels
+
+        compile_kernels(study)
+
     try:
         design, runs, timings = run_paper_scenario(study, duration=duration, backend=backend, progress=progress,
                                                    precompile=precompile, long_duration=long_duration,
                                                    check_joint_limits=check_joint_limits,
-                                                   on_digital_ready=start_table if backend == "compiled" else None)
+                                                   on_digital_ready=start_table if backend == "compiled" else None,
+                                                   while_compiling=compile_inductance)
         table_runs, t_table = table[0] if table else (None, time.perf_counter())
         result = _analyse_and_write(study, out_dir, design, runs, timings, table_runs, t_table, duration=duration,
                                     progress=progress, force=force, command=command,

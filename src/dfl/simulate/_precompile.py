@@ -57,9 +57,10 @@ def compile_plant_side(plant, model):
 
     A generator: it pauses once, when the right-hand side is compiled (the handshake's signal).
     """
-    from numba import typeof, types
+    from numba import typeof
 
     from . import bundles as b
+    from . import dop853_advance as a
     from . import engine as e
     from . import kernels as k
 
@@ -69,15 +70,16 @@ def compile_plant_side(plant, model):
     it = b.integrator(np.zeros(2 * n), e.DEFAULT_RTOL, e.DEFAULT_ATOL, e.DEFAULT_Q_BOUND, e.DEFAULT_QD_BOUND)
     k._rhs(0.0, it.x, dyn, None, it.f)
     yield
-    # the dense-output bundle as digital_run's; compiled, not called: digital_run passes the
-    # constant True for ``restart``, which numba types as Literal[bool](True), a specialization
-    # of its own (a call from Python, typed bool, compiled one that no loop uses: 4-5 s CPU);
-    # the bundle's last entry is DigitalLoop.record_acceleration, typed bool there and here
-    out = b.DigitalOutput(np.zeros(1), np.zeros((1, 2 * n)), np.zeros((1, n)), np.zeros((1, n)),
-                          np.zeros(1, dtype=np.int64))
-    args = (0.0, 0.0, True, dyn, None, b.exponential_integrator(n), it,
-            (1, out, 0, np.zeros((7, 2 * n)), np.zeros((4, 4, n)), True))
-    k._advance.compile(tuple(types.literal(True) if a is True else typeof(a) for a in args))
+    # the pieces of the digital integrator that are compiled on their own (its step loop,
+    # dop853_advance._advance, is inlined into digital_run): compiled with digital_run's
+    # argument types, not called
+    IF = b.exponential_integrator(n)
+    F, tab = S.dense_polynomial, S.dense_phi
+    for kernel, args in ((a._dop853_step, (0.0, 0.0, dyn, None, IF, it)),
+                         (a._initial_step, (0.0, 0.0, dyn, None, it)),
+                         (a._dense_prepare, (0.0, 0.0, dyn, None, IF, it, F, tab)),
+                         (a._dense_state, (0.0, 0.0, dyn, IF, it, F, tab, it.x))):
+        kernel.compile(tuple(typeof(arg) for arg in args))
 
 
 def compile_dynamics_side(plant, model) -> None:

@@ -146,6 +146,8 @@ class Scratch(NamedTuple):
     q_desired: np.ndarray          #: continuous law: desired position, rad
     qd_desired: np.ndarray         #: continuous law: desired velocity, rad/s
     qdd_desired: np.ndarray        #: continuous law: desired acceleration, rad/s^2
+    dense_polynomial: np.ndarray   #: (7, 2n) digital loop: the dense output's polynomial over a step
+    dense_phi: np.ndarray          #: (4, 4, n) digital loop: the phi functions at the dense output's nodes
 
 
 class Dynamics(NamedTuple):
@@ -375,7 +377,8 @@ def plant_bundle(plant) -> PlantBundle:
 
 def scratch(n: int) -> Scratch:
     """Zeroed :class:`Scratch` for ``n`` joints."""
-    sizes = {"inertia": (n, n), "model_inertia": (n, n), "exponential_work": (4 * n,)}
+    sizes = {"inertia": (n, n), "model_inertia": (n, n), "exponential_work": (4 * n,),
+             "dense_polynomial": (7, 2 * n), "dense_phi": (4, 4, n)}
     return Scratch(*(np.zeros(sizes.get(name, (n,))) for name in Scratch._fields))
 
 

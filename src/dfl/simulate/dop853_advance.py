@@ -304,7 +304,7 @@ def _dense_state(theta, h, dyn, IF, it, F, tab, y):
             y[i] = vt[i]
 
 
-@njit_borrowed
+@numba.njit(cache=True, inline="always")
 def _integrate(t0, span, restart, dyn, law, IF, it):
     """Advance ``it.x`` from t0 to t0 + span (``it.f`` = f(t0, x) on entry, f at the end on exit). Returns status.
 
@@ -313,7 +313,7 @@ def _integrate(t0, span, restart, dyn, law, IF, it):
     return _advance(t0, span, restart, dyn, law, IF, it, None)
 
 
-@njit_borrowed
+@numba.njit(cache=True, inline="always")
 def _advance(t0, span, restart, dyn, law, IF, it, dense):
     """Advance ``it.x`` from t0 to t0 + span (``it.f`` = f(t0, x) on entry, f at the end on exit). Returns status.
 

@@ -261,7 +261,7 @@ def _step(t, tloc, h, dyn, law, it):
     return abs(h) * err5 / np.sqrt((err5 + 0.01 * err3) * n3), ok
 
 
-@njit_borrowed
+@numba.njit(cache=True, inline="always")
 def _advance(t0, span, restart, dyn, law, it):
     """Advance ``it.x`` (derivative ``it.f``) from ``t0`` to ``t0 + span`` (> 0) by steps of :func:`_step`.
 

@@ -56,7 +56,7 @@ import numba
 import numpy as np
 
 from .._numba_cache import configure as _configure_numba_cache
-from .._numba_cache import njit_allocating, njit_borrowed
+from .._numba_cache import njit_borrowed
 
 # The kernels' names that lived here before the split, still importable from this module.
 from ..models.compiled import (  # noqa: F401
@@ -149,7 +149,7 @@ __all__ = [
 IF_REFRESH_RAD = 0.1
 
 
-@njit_allocating
+@njit_borrowed
 def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
     """Run controller samples ``k0 <= k < k1`` of a digital computed-torque loop.
 
@@ -195,19 +195,12 @@ def digital_run(k0, k1, loop, ctrl, dyn, it, IF, rec, out):
     identical to the plant, exact position and sampled velocity), the controller's
     ``D(q_k)`` and ``c + g`` (then equal to the plant's).
 
-    This function allocates the dense output's scratch; the samples run in
-    :func:`_digital_samples`, compiled without reference counting
-    (:func:`~dfl._numba_cache.njit_borrowed`).
+    Compiled without reference counting (:func:`~dfl._numba_cache.njit_borrowed`): the
+    dense output's scratch is ``dyn.scratch.dense_polynomial`` and ``.dense_phi``. (A
+    wrapper that allocated it and called the samples cost a compiled module of its own,
+    which linked and generated machine code for the whole loop again: ~3.8 s of CPU of a
+    cold compile.)
     """
-    n = loop.q_desired.shape[1]
-    # scratch of the dense output: its polynomial and the phi functions at its nodes
-    return _digital_samples(k0, k1, loop, ctrl, dyn, it, IF, rec, out, np.zeros((7, 2 * n)), np.zeros((4, 4, n)))
-
-
-@njit_borrowed
-def _digital_samples(k0, k1, loop, ctrl, dyn, it, IF, rec, out, F_dense, phi_dense):
-    """The samples ``k0 <= k < k1`` of :func:`digital_run` (same arguments), with the dense
-    output's scratch ``F_dense`` (7, 2n) and ``phi_dense`` (4, 4, n)."""
     q_des = loop.q_desired
     Ts = loop.Ts
     t_end = loop.t_end
@@ -226,6 +219,8 @@ def _digital_samples(k0, k1, loop, ctrl, dyn, it, IF, rec, out, F_dense, phi_den
     q = S.q
     qd = S.qd
     Vold = S.V_previous
+    F_dense = S.dense_polynomial
+    phi_dense = S.dense_phi
     for k in range(k0, k1):
         tk = k * Ts
         # exactly Ts for every full interval, the last one too when t_end is a sample instant
