@@ -7,8 +7,9 @@ twice. Here each process first compiles one half of the shared dynamics, tells t
 other, and loads the other half from the on-disk cache when it gets there:
 
 * the second process (the digital loop): the plant's right-hand side (ABA), then the
-  digital integrator (the biggest single piece; nothing of the first process's is
-  needed for it), then ``digital_run`` itself;
+  pieces of the digital integrator that are compiled on their own (the DOP853 step, the
+  first step's guess, the dense output; nothing of the first process's is needed for
+  them), then ``digital_run`` itself, into which the integrator's step loop is inlined;
 * the first process (it runs the continuous loop): the controller's model torque
   (RNEA + CRBA, which both loops need), then the continuous control law (while the
   child is still on the ABA), then the continuous loop.
