@@ -11,7 +11,6 @@ import pytest
 
 from dfl.models import compiled
 from dfl.simulate import dop853_advance, dop853_step, electric, kernels, plant_rhs
-from dfl.sweep import batch
 
 SIMULATE = Path(kernels.__file__).parent
 
@@ -21,15 +20,13 @@ KERNEL_FILES = ("kernels.py", "loop_status.py", "plant_rhs.py", "dop853_step.py"
 #: (cache file stem, one of its dispatchers): every module whose compiled code calls (and inlines)
 #: code of another kernel file.
 DEPENDENT = (("kernels", kernels.digital_run), ("plant_rhs", plant_rhs._rhs), ("dop853_step", dop853_step._dop853_step),
-             ("dop853_advance", dop853_advance._advance), ("electric", electric.digital_run_electric),
-             ("batch", batch.digital_batch))
+             ("dop853_advance", dop853_advance._advance), ("electric", electric.digital_run_electric))
 
 
 def _drop_all():
     # the kernel modules' caches are dropped by kernels (their facade), the others' by themselves
     kernels._drop_stale_cache()
     electric._drop_stale_cache()
-    batch._drop_stale_cache()
 
 
 def test_stale_cache_is_dropped_and_stamped(tmp_path, monkeypatch):
@@ -51,15 +48,14 @@ def test_stale_cache_is_dropped_and_stamped(tmp_path, monkeypatch):
 
 
 def test_every_module_compiling_against_the_kernels_drops_its_stale_cache(tmp_path, monkeypatch):
-    # the inductance loops and the sweep's batch loop call the kernels' code: an edit of
-    # kernels.py or compiled.py must drop their caches too, not only the kernels' own
+    # the inductance loops call the kernels' code: an edit of kernels.py or compiled.py must
+    # drop their caches too, not only the kernels' own (the sweep's batch loop is Python)
     digest = hashlib.sha256()
     assert kernels.SOURCES == (*(SIMULATE / name for name in KERNEL_FILES), SIMULATE / "_dop853_tableau.py",
                                SIMULATE / "bundles.py", *compiled.SOURCES)
     for source in kernels.SOURCES:
         digest.update(source.read_bytes())
-    for module, fn, stem in ((electric, electric.digital_run_electric, "electric"),
-                             (batch, batch.digital_batch, "batch")):
+    for module, fn, stem in ((electric, electric.digital_run_electric, "electric"),):
         folder = tmp_path / stem
         folder.mkdir()
         monkeypatch.setattr(fn._cache, "_cache_path", str(folder))

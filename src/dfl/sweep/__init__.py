@@ -3,7 +3,7 @@
 The ``[sweep]`` section of a study file names fields of the file itself by their
 dotted key path (:mod:`dfl.sweep.spec`); :func:`plan_sweep` validates it and
 expands the grid times the random draws (:mod:`dfl.sweep.plan`);
-:func:`run_sweep` executes the runs in batches of one compiled call each
+:func:`run_sweep` executes the runs in batches, one compiled call per run
 (:mod:`dfl.sweep.batch`) in this process or on a ``dask.distributed.Client``,
 writes chunk files as they arrive and, at the end, ``runs.parquet``,
 ``summary.json``, figures and ``report.md`` into an atomically created directory

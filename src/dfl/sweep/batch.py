@@ -1,4 +1,4 @@
-"""Batches of sweep runs: one compiled call per batch, one table row per run.
+"""Batches of sweep runs: one compiled call per run, one table row per run.
 
 What does not change between runs is computed once per *configuration* (a
 distinct set of values of the keys that need a new study: everything but the
@@ -7,10 +7,10 @@ the controller's model, trajectory samples, the hold voltage and the drive-loop
 analysis's spectral radius at the hold pose. The runs of a configuration differ
 only in the simulated plant (``simulation.mismatch``'s link masses, payload and
 motor constants, :data:`dfl.sweep.spec.FAST_KEYS`); their parameter arrays are
-built in numpy and the whole batch runs in one numba call
-(:func:`digital_batch`), which loops over the runs and calls the digital loop of
-:mod:`dfl.simulate.kernels` for each, with every carried buffer reset, so a run's
-numbers do not depend on the batch it is in.
+built in numpy and :func:`digital_batch` calls the compiled digital loop of
+:mod:`dfl.simulate.kernels` for each run (the loop of ``dfl simulate``, the same
+specialization), with every carried buffer reset, so a run's numbers do not depend
+on the batch it is in.
 
 Each run's verdict is :func:`dfl.simulate.verdict.classify_run` (with the
 configuration's spectral radius) or :func:`~dfl.simulate.verdict.classify_failure`;
@@ -27,7 +27,6 @@ import traceback
 from dataclasses import dataclass
 from typing import NamedTuple
 
-import numba
 import numpy as np
 
 from ..simulate import kernels as _k
@@ -149,58 +148,39 @@ def batch_work(K: int, n: int, m: int, delay: int, rtol: float, atol: float, q_b
                      exponential_integrator(n, True), sample_record(K, n), out)
 
 
-@numba.njit(cache=True)
-def _reset(work, start, P, C):
+def _reset(work: BatchWork, start: BatchStart, P: PlantBundle, C) -> None:
     """Every buffer that digital_run carries between samples starts afresh."""
     n = start.V_hold.shape[0]
     ctrl = work.ctrl
-    ctrl.errors[:] = 0.0
-    ctrl.outputs[:] = 0.0
+    ctrl.errors.fill(0.0)
+    ctrl.outputs.fill(0.0)
     work.it.x[:] = start.x0
-    work.it.step_proposals[:] = 0.0
+    work.it.step_proposals.fill(0.0)
     ctrl.q_previous[:] = start.q_previous
     ctrl.qd_initial[:] = start.x0[n:]
-    for i in range(ctrl.index_line.shape[0]):
-        ctrl.V_line[i, :] = start.V_hold
-        ctrl.saturated_line[i, :] = start.saturated_hold
-        ctrl.index_line[i] = -1
-    S = work.scratch
-    S.inertia.fill(0.0)
-    S.bias.fill(0.0)
-    S.v.fill(0.0)
-    S.u.fill(0.0)
-    S.q_measured.fill(0.0)
-    S.qd_estimate.fill(0.0)
-    S.V_command.fill(0.0)
-    S.qdd.fill(0.0)
-    S.q.fill(0.0)
-    S.qd.fill(0.0)
-    S.inertia_diagonal.fill(0.0)
-    S.model_inertia.fill(0.0)
-    S.model_bias.fill(0.0)
-    S.V_previous.fill(0.0)
-    S.exponential_work.fill(0.0)
-    S.q_desired.fill(0.0)
-    S.qd_desired.fill(0.0)
-    S.qdd_desired.fill(0.0)
+    ctrl.V_line[:] = start.V_hold
+    ctrl.saturated_line[:] = start.saturated_hold
+    ctrl.index_line.fill(-1)
+    for array in work.scratch:
+        array.fill(0.0)
     it = work.it
-    it.stages[:] = 0.0
-    it.work[:] = 0.0
-    it.f[:] = 0.0
+    it.stages.fill(0.0)
+    it.work.fill(0.0)
+    it.f.fill(0.0)
     IF = work.IF
-    IF.lam[:] = 0.0
+    IF.lam.fill(0.0)
     IF.modes[:] = np.eye(n)
     IF.modes_inverse[:] = np.eye(n)
-    IF.q_ref[:] = 0.0
-    IF.phi_table[:] = 0.0
-    IF.phi_key[:] = 0.0
-    work.V[:] = 0.0
+    IF.q_ref.fill(0.0)
+    IF.phi_table.fill(0.0)
+    IF.phi_key.fill(0.0)
+    work.V.fill(0.0)
     P.work.fill(0.0)
     C.work.fill(0.0)
 
 
-@numba.njit(cache=True)
-def digital_batch(base, plants, loop, start, work, out):
+def digital_batch(base: PlantBundle, plants: BatchPlants, loop: DigitalLoop, start: BatchStart, work: BatchWork,
+                  out: BatchOutput) -> None:
     """Run ``B`` digital-loop runs that differ only in the plant's inertial and motor parameters.
 
     ``base``: the :class:`~dfl.simulate.bundles.PlantBundle` of the plant before the
@@ -210,25 +190,32 @@ def digital_batch(base, plants, loop, start, work, out):
     point per interval, no reuse of the plant's evaluation) for one run starting at
     ``start`` (:class:`BatchStart`); ``work`` (:class:`BatchWork`) is reset before each run.
     Outputs per run in ``out`` (:class:`BatchOutput`).
+
+    A loop in Python over calls of the compiled :func:`dfl.simulate.kernels.digital_run`
+    (about 30 us of Python per run, against milliseconds of the run itself): a compiled
+    loop around it would be one more compiled module that links, optimizes and generates
+    machine code for the whole digital loop again (5.5 s of CPU of a cold start). With the
+    inertial parameters passed read-only, as :func:`dfl.simulate.bundles.plant_bundle` gives
+    them, the call has the argument types of ``dfl simulate``'s: both use one compiled
+    specialization (and one entry of numba's cache).
     """
-    B = plants.mass.shape[0]
-    w = work
-    r = w.rec
-    o = w.out
-    t = w.it
-    for b in range(B):
-        _reset(w, start, base, loop.model)
-        P = PlantBundle(base.parent, base.placement_rotation, base.placement_translation, base.axis,
-                        plants.mass[b], plants.com[b], plants.inertia_com[b], base.gravity, base.work,
-                        plants.reflected_inertia[b], plants.reflected_damping[b], plants.voltage_gain[b],
-                        base.coulomb_pos, base.coulomb_neg, base.coulomb_band)
-        rec = SampleRecord(r.q_measured, r.qd_estimate, out.error[b], r.compensator_output, r.v, r.u, r.V_command,
-                           r.V, out.V_applied[b], out.saturated[b], r.applied_index)
-        dout = DigitalOutput(o.t, out.x[b], o.qdd, o.V, o.sample)
-        it = Integrator(t.x, t.f, t.step_proposals, t.rtol, t.atol, t.q_bound, t.qd_bound, t.stages, t.work,
-                        out.counters[b], out.failure[b], out.failure_time[b])
-        out.status[b] = _k.digital_run(0, loop.n_samples, loop, w.ctrl, Dynamics(P, w.V, w.scratch), it, w.IF, rec,
-                                       dout)
+    r = work.rec
+    o = work.out
+    t = work.it
+    for b in range(plants.mass.shape[0]):
+        _reset(work, start, base, loop.model)
+        P = base._replace(mass=plants.mass[b], com=plants.com[b], inertia_com=plants.inertia_com[b],
+                          reflected_inertia=plants.reflected_inertia[b],
+                          reflected_damping=plants.reflected_damping[b], voltage_gain=plants.voltage_gain[b])
+        rec = r._replace(error=out.error[b], V_applied=out.V_applied[b], saturated=out.saturated[b])
+        it = t._replace(counters=out.counters[b], failure=out.failure[b], failure_time=out.failure_time[b])
+        out.status[b] = _k.digital_run(0, loop.n_samples, loop, work.ctrl, Dynamics(P, work.V, work.scratch), it,
+                                       work.IF, rec, o._replace(x=out.x[b]))
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    array.flags.writeable = False
+    return array
 
 
 # --------------------------------------------------------------------------- configurations
@@ -429,8 +416,9 @@ def _run_group(ctx: SweepContext, cfg: _Config, items: list, rows: dict) -> None
     finfo = np.zeros((B, 1))
     stats = np.zeros((B, 3), dtype=np.int64)
     loop = a["loop"]
-    plants = BatchPlants(np.array(P["mass"]), np.array(P["com"]), np.array(P["Ic"]), np.array(P["Jr"]),
-                         np.array(P["Dm"]), np.array(P["gain"]))
+    # the inertial parameters read-only, as plant_bundle gives them (one specialization of digital_run)
+    plants = BatchPlants(_read_only(np.array(P["mass"])), _read_only(np.array(P["com"])),
+                         _read_only(np.array(P["Ic"])), np.array(P["Jr"]), np.array(P["Dm"]), np.array(P["gain"]))
     work = batch_work(K, n, loop.num.shape[1], loop.delay, plan.rtol, plan.atol, DEFAULT_Q_BOUND, DEFAULT_QD_BOUND)
     digital_batch(a["base"], plants, loop, a["start"], work,
                   BatchOutput(Es, Vas, Sats, Xout, status, info, finfo, stats))
@@ -506,22 +494,9 @@ def run_batch(ctx: SweepContext, start: int, stop: int):
 
 
 def warm(ctx: SweepContext) -> int:
-    """Load (or compile) the batch kernel in this process and prepare the first run's configuration.
+    """Load (or compile) the digital loop in this process and prepare the first run's configuration.
 
     Returns the process id. Called on every worker before a sweep's runs start.
     """
     run_batch(ctx, 0, 1)
     return os.getpid()
-
-
-def _drop_stale_cache() -> None:
-    """Delete this module's numba cache when the simulation kernels or the rigid-body kernels
-    it compiles against changed (:func:`dfl._numba_cache.drop_stale_cache`)."""
-
-    from .._numba_cache import drop_stale_cache
-    from ..simulate import kernels as _kernels
-
-    drop_stale_cache(digital_batch, "batch", _kernels.SOURCES)
-
-
-_drop_stale_cache()

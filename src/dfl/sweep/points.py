@@ -1,6 +1,6 @@
 """Grid points of a sweep run as whole study runs: each point's run exactly as ``dfl simulate`` makes it.
 
-The sweep's compiled batch (:mod:`dfl.sweep.batch`) runs many plants in one numba call,
+The sweep's batch (:mod:`dfl.sweep.batch`) runs many plants with one buffer set,
 at the sample instants and with the sweep's integrator tolerances. Some callers need
 each point's run *as a single run*: ``dfl reproduce``'s perturbations x designs table
 (:mod:`dfl.report.sensitivity`), whose cells must equal ``dfl simulate`` with the same
