@@ -251,3 +251,24 @@ def test_tick_labels_do_not_overlap_and_mark_at_least_two_intervals(z_plane, des
                 assert len(boxes) >= 3, (a.get_title(), axis.axis_name)
                 assert not any(b.overlaps(c) for i, b in enumerate(boxes) for c in boxes[i + 1:]), \
                     (a.get_title(), axis.axis_name, [lb.get_text() for lb in labels])
+
+
+def test_poles_and_zeros_of_two_analyses_in_one_place_are_both_visible(z_plane):
+    # tustin without and with the one-sample delay keep zeros (and the pole near z = -1) in place:
+    # where two analyses' markers of one kind sit on the same pixel, the one drawn first must stick
+    # out of the other by at least two pixels all round, else it is hidden under it
+    fig, _ = z_plane
+    ax = fig.axes[0]
+    pairs = 0
+    for kind in ("poles: ", "zeros: "):
+        lines = [ln for ln in ax.get_lines() if str(ln.get_label()).startswith(kind)]
+        for i, first in enumerate(lines):
+            for later in lines[i + 1:]:
+                a = first.get_transform().transform(np.column_stack([first.get_xdata(), first.get_ydata()]))
+                b = later.get_transform().transform(np.column_stack([later.get_xdata(), later.get_ydata()]))
+                close = np.hypot(*(a[:, None, :] - b[None, :, :]).transpose(2, 0, 1)) < 1.0
+                if close.any():
+                    pairs += int(close.sum())
+                    stick_out_px = (_marker_radius_pt(first) - _marker_radius_pt(later)) * DPI / 72
+                    assert stick_out_px >= 2.0, (first.get_label(), later.get_label(), stick_out_px)
+    assert pairs > 0   # the PUMA 560's design has such points: the check is not empty

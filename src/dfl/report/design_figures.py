@@ -41,9 +41,12 @@ _Z_STYLE: dict[str, dict[str, Any]] = {
     "zoh_zero": dict(marker="D", mfc="none", mec="C2", ms=17, mew=1.5, ls="none"),
     "arrow": dict(arrowstyle="->", color="C3", lw=0.8),
 }
+#: How much larger the first analysis's pole and zero markers are than the last one's (relative):
+#: where two analyses put a pole or zero in the same place, both stay visible, one inside the other.
+_Z_NEST_GROWTH = 0.45
 #: The zoom's box in the main axes' coordinates (x0, y0, width, height): below and right of z = -1,
 #: clear of the legend (upper left) and of the poles near z = 1; its legend to its right.
-_ZOOM_BOX = (0.08, 0.07, 0.46, 0.40)
+_ZOOM_BOX = (0.09, 0.06, 0.45, 0.39)
 #: At most this many intervals between the zoom's tick labels, on either axis (xx-small labels).
 _ZOOM_BINS = 5
 #: Height of the zoom's label of the worst driven-arm pole above that pole (pt).
@@ -192,9 +195,16 @@ def plot_z_plane(source, methods=None, delays=None, drive=(), zoom_center: compl
     for i, a in enumerate(pool):
         c = f"C{i % 10}"
         tag = f"{a.method}, d = {a.delay_samples}, Ts = {a.Ts:g} s"
-        marks.append((a.poles, dict(_Z_STYLE["pole"], color=c, label=f"poles: {tag}")))
+        # the analyses' markers nest where they coincide (a delay often keeps a pole or zero in
+        # place): the first drawn the largest, down to the style's size for the last
+        grow = _Z_NEST_GROWTH * (len(pool) - 1 - i) / max(len(pool) - 1, 1)
+        pole = dict(_Z_STYLE["pole"], color=c, label=f"poles: {tag}")
+        pole["ms"] *= 1.0 + grow
+        marks.append((a.poles, pole))
         if a.zeros.size:
-            marks.append((a.zeros, dict(_Z_STYLE["zero"], color=c, label=f"zeros: {tag}")))
+            zero = dict(_Z_STYLE["zero"], color=c, label=f"zeros: {tag}")
+            zero["ms"] *= 1.0 + grow
+            marks.append((a.zeros, zero))
         hidden += [h.location for h in a.hidden_modes]
     drive_p, drive_a = _drive_poles(drive, pool[0].method)
     if drive_a is not None:
@@ -202,7 +212,10 @@ def plot_z_plane(source, methods=None, delays=None, drive=(), zoom_center: compl
                                     label=f"poles on the electrically driven arm, {drive_a.method}, d = 0 "
                                           f"(max |z| = {drive_a.max_pole_magnitude:.3f})")))
     if hidden:
-        marks.append((np.array(hidden), dict(_Z_STYLE["hidden_mode"], label="hidden mode (pole-zero cancellation)")))
+        ring = dict(_Z_STYLE["hidden_mode"], label="hidden mode (pole-zero cancellation)")
+        if len(pool) > 1:   # around the largest of the nested markers
+            ring["ms"] *= 1.0 + _Z_NEST_GROWTH
+        marks.append((np.array(hidden), ring))
     for pts, kw in marks:
         pts = np.asarray(pts)
         ax.plot(pts.real, pts.imag, **kw)
