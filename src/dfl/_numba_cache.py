@@ -84,7 +84,7 @@ def drop_stale_cache(dispatcher, stem: str, sources) -> None:
     numba checks a cached function against its own source file only. dfl's compiled
     loops call (and inline) code of other modules -- the rigid-body kernels each other's
     (``dfl.models.rigid_body``), the simulation kernels the rigid-body kernels (all of
-    ``dfl.models.compiled.SOURCES``), the inductance loops and the sweep's batch loop the
+    ``dfl.models.compiled.SOURCES``), the inductance loops (``dfl.simulate.electric``) the
     simulation kernels -- so an edit there (a new workspace layout, say) would leave stale
     machine code that writes past its buffers. A stamp of the sources' content next to the
     cache (``dfl_<stem>.sources.sha256``) decides; deleting the files makes numba compile

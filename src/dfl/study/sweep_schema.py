@@ -26,7 +26,7 @@ DEFAULT_SPEC_RAD = 0.008
 #: errors by about 1e-10 rad and no verdict (measured on 64 runs, see docs/sweep.md).
 DEFAULT_SWEEP_RTOL = 1e-8
 DEFAULT_SWEEP_ATOL = 1e-10
-#: Keys that change only the simulated (true) plant: the compiled batch applies them per run
+#: Keys that change only the simulated (true) plant: the sweep's batch (dfl.sweep.batch) applies them per run
 #: without rebuilding the study, the gains, the controller or the drive-loop analysis.
 FAST_KEYS = ("simulation.mismatch.mass_scale", "simulation.mismatch.payload_kg",
              "simulation.mismatch.payload_com_m", "simulation.mismatch.Jm_scale",

@@ -79,7 +79,7 @@ class SweepContext:
     fingerprint: str
 
 
-# --------------------------------------------------------------------------- compiled batch
+# --------------------------------------------------------------------------- the batch loop
 class BatchPlants(NamedTuple):
     """The simulated plants of a batch of ``B`` runs, the parameters that differ between runs.
 
