@@ -372,3 +372,23 @@ def test_compensator_state_space_is_scipys(method):
         ref = scipy.signal.tf2ss([1e-16, 1.0, 2.0], [1.0, 0.5, 0.1])
     for a, b in zip((A, B, Cm, Dm), ref):
         assert np.array_equal(a, b)
+
+
+def test_a_plant_with_inductance_is_analysed_with_its_currents():
+    # the drive loop of a plant whose motors have L > 0 has the currents as states: the loop of
+    # drive_loop_matrix_inductance (the Jacobian of the simulated one-sample map, tested in
+    # tests/simulate/test_inductance.py), not the L = 0 loop. On the PUMA 560 at L/R = 1 ms the
+    # current's lag makes the paper's Tustin loop stable: 0.9860 against 1.0494 without (docs/simulation.md)
+    from dfl.design.drive_loop import spectral_radius_inductance
+
+    c = discretize_pd(lqr_gains(), 0.01, method="tustin")
+    m = PLANT.motors
+    plant_L = PLANT.with_motors(m.replace(L=np.asarray(m.R) * 1e-3))
+    for delay in (0, 1):
+        with_L = analyze_drive_loop(c, plant_L, POSE, delay_samples=delay)
+        assert with_L.max_pole_magnitude == pytest.approx(
+            spectral_radius_inductance(c, plant_L, POSE, delay_samples=delay), rel=1e-12)
+        assert with_L.poles.size == analyze_drive_loop(c, PLANT, POSE, delay_samples=delay).poles.size + 6
+    assert analyze_drive_loop(c, plant_L, POSE).max_pole_magnitude == pytest.approx(0.9860, abs=5e-4)
+    assert analyze_drive_loop(c, plant_L, POSE).stable
+    assert analyze_drive_loop(c, PLANT, POSE).max_pole_magnitude == pytest.approx(1.0494, abs=5e-4)

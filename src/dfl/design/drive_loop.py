@@ -243,6 +243,10 @@ def analyze_drive_loop(controller, plant, pose, *, delay_samples: int = 0, veloc
                        include_gravity: bool = True) -> DriveLoopAnalysis:
     """Closed-loop poles of the digital loop on the plant linearized at rest at ``pose``.
 
+    A plant whose motors have an armature inductance (``motors.L > 0``) is analysed with its
+    currents as states (:func:`drive_loop_matrix_inductance`), the controller unchanged (the
+    paper's, which assumes ``L = 0``); otherwise :func:`drive_loop_matrix`.
+
     Parameters
     ----------
     controller : DiscreteController
@@ -269,7 +273,11 @@ def analyze_drive_loop(controller, plant, pose, *, delay_samples: int = 0, veloc
         h = 1e-6
         G = np.column_stack([(plant.arm.gravity(q + h * e) - plant.arm.gravity(q - h * e)) / (2 * h)
                              for e in np.eye(n)])
-    Acl = drive_loop_matrix(controller, Dm, B, G, delay_samples, velocity)
+    if plant.motors.has_inductance:   # the armature currents are states of the loop
+        Acl, _ = drive_loop_matrix_inductance(controller, plant, q, delay_samples=delay_samples, velocity=velocity,
+                                              include_gravity=include_gravity)
+    else:
+        Acl = drive_loop_matrix(controller, Dm, B, G, delay_samples, velocity)
     poles = np.linalg.eigvals(Acl)
     k = int(np.argmax(np.abs(poles)))
     rmax = float(np.abs(poles[k]))
