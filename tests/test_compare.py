@@ -168,3 +168,36 @@ def test_out_follows_dfls_output_rule(tmp_path, capsys):
     assert "notes.txt" not in capsys.readouterr().out and sorted(p.name for p in out.iterdir()) == ["notes.txt"]
     assert main(["compare", "--controllers", "pid", "--move-times", "2", "--out", str(out), "--force"]) == 0
     assert (out / "notes.txt").read_text() == "keep me" and (out / "compare.json").is_file()
+
+
+_OUTSIDE = """
+[robot]
+builtin = "puma560"
+[trajectory]
+kind = "quintic"
+q_start_rad = 0.0
+q_end_rad = [0.7, 0.7, 1.0, 0.7, 0.7, 0.7]   # joint 3 ends 0.21 rad beyond its upper limit 0.785 rad
+move_time_s = 1.0
+check_limits = false
+"""
+
+
+def test_check_limits_false_lets_every_controller_run_outside_the_joint_limits():
+    """trajectory.check_limits = false reaches every run (each was refused with a ValueError)."""
+    from dfl.design.discretize import discretize_pd
+    from dfl.simulate import simulate_digital
+
+    s = parse_study(_OUTSIDE)
+    assert not s.check_joint_limits
+    spec = check_compare_inputs(s, ["pid", "fl_backward", "fl_continuous"], [1.0])
+    res = {j.controller: run_job(j) for j in make_jobs(s, spec)}
+    upper = s.joint_limits[2, 1]
+    for r in res.values():
+        # joint 3 ends within 0.01 rad of its 1.0 rad: q(T) = 1.0 - e(T) is beyond the limit (the run was refused)
+        assert r.verdict != "diverged" and abs(r.error_rad[-1, 2]) < 0.01 < 1.0 - upper
+    # the FL job is the study's digital loop on this motion without the limit check
+    ctrl = discretize_pd(s.gains(), s.sampling_period(), "backward")
+    ref = simulate_digital(s.plant(), ctrl, s.gains(), scaled_trajectory(s, 1.0), res["fl_backward"].duration_s,
+                           check_joint_limits=False)
+    assert np.max(ref.q[:, 2]) > upper + 0.2
+    assert res["fl_backward"].max_error_rad == pytest.approx(ref.summary().max_abs_error_rad, rel=1e-12)

@@ -131,3 +131,20 @@ def test_built_insert_section_after_a_long_preamble():
     rep = preamble + "## What the paper does not report\n\n- a\n\n## Runs\n\nx\n"
     assert ind.insert_section(rep, ["### L"]) == preamble + "## What the paper does not report\n\n- a\n\n### L" \
                                                             "\n## Runs\n\nx\n"
+
+
+def test_check_limits_false_reaches_the_runs():
+    """trajectory.check_limits = false: the section's runs (with and without L, and the sweep's) are not
+    refused outside the joint limits (they raised a ValueError); the run without L is the study's own."""
+    import numpy as np
+
+    from dfl.study import parse_study
+
+    s = parse_study('[robot]\nbuiltin = "puma560"\n[trajectory]\nq_end_rad = [0.7, 0.7, 1.0, 0.7, 0.7, 0.7]\n'
+                    'check_limits = false\n')
+    assert s.trajectory().evaluate(np.array([1.0]))[0][0, 2] > s.joint_limits[2, 1] + 0.2
+    data = ind.inductance_study(s, duration=1.2, sweep=(1e-3,))
+    ref = s.with_changes({"simulation": {"method": "backward"}}).simulate_digital(duration=1.2)
+    # two integrators (the sampled-law loop, the compiled loop) at rtol 1e-10: 8e-12 apart
+    assert data["runs"]["backward_without_L"]["max_error_rad"] == pytest.approx(
+        ref.summary().max_abs_error_rad, rel=1e-9)

@@ -20,7 +20,9 @@ Controllers (:data:`CONTROLLERS`)
     the controller's model, ``D(z)`` by that method (the paper's loop).
 
 Every run uses the study's ``[simulation]`` options: model mismatch (the true plant vs the
-controller's model), computation delay, encoder quantization, velocity source, saturation.
+controller's model), computation delay, encoder quantization, velocity source (the feedback-
+linearizing laws' ``h(q, qd)``; the PID differentiates the error and reads no velocity), saturation;
+and ``trajectory.check_limits`` (false: a motion outside the joint limits is not refused).
 With ``motors.L > 0`` every digital run integrates the armature currents
 (:func:`dfl.simulate.sampled.simulate_sampled`).
 """
@@ -256,12 +258,14 @@ def run_job(job: CompareJob) -> JobResult:
     q_nom = 0.5 * (q_start + q_end)
     qres = None if opts.encoder_counts is None else encoder_resolution(plant.motors.r, np.array(opts.encoder_counts))
     electric = plant.motors.has_inductance
+    limits = study.check_joint_limits          # trajectory.check_limits = false: no refusal outside the limits
     name = job.controller
     rho = None
     gains_out: dict = {"Kp_FL_per_s2": np.asarray(gains.Kp).tolist(), "Kd_FL_per_s": np.asarray(gains.Kd).tolist()}
     try:
         if name == "fl_continuous":
-            run = simulate_continuous(plant, gains, traj, duration, controller_plant=model, **opts.continuous_kwargs())
+            run = simulate_continuous(plant, gains, traj, duration, controller_plant=model,
+                                      check_joint_limits=limits, **opts.continuous_kwargs())
         elif name.startswith("fl_"):
             kw = dict(opts.discretize_kwargs())
             kw["method"] = name[3:]
@@ -278,11 +282,11 @@ def run_job(job: CompareJob) -> JobResult:
             if electric:
                 law = DigitalComputedTorqueLaw(controller=ctrl, model=model, quantization=qres, velocity=opts.velocity)
                 run = simulate_sampled(plant, law, traj, duration, saturate=opts.saturate,
-                                       delay_samples=opts.delay_samples,
+                                       delay_samples=opts.delay_samples, check_joint_limits=limits,
                                        compensate_inductance=job.compensate_inductance, controller_name=name)
             else:
                 run = simulate_digital(plant, ctrl, gains, traj, duration, controller_plant=model,
-                                       **opts.digital_kwargs())
+                                       check_joint_limits=limits, **opts.digital_kwargs())
         else:
             law, pg = _pid_law(name, model, gains, q_nom, opts.Ts_s, opts, qres)
             gains_out = pg.to_dict()
@@ -290,7 +294,7 @@ def run_job(job: CompareJob) -> JobResult:
                 pid_loop_matrix(pg, opts.Ts_s, plant, q_end, delay_samples=opts.delay_samples)))))
             run = simulate_sampled(plant, law, traj, duration, saturate=opts.saturate,
                                    delay_samples=opts.delay_samples, compensate_inductance=job.compensate_inductance,
-                                   controller_name=name)
+                                   check_joint_limits=limits, controller_name=name)
         verdict = classify_run(run, spectral_radius=rho)
     except SimulationDiverged as exc:
         if exc.partial_result is None:   # nothing to measure: report the divergence itself

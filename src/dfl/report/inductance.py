@@ -46,7 +46,7 @@ FIGURE_FILE = "fig15_inductance.png"
 _STABLE_METHOD = "backward"
 
 
-def _run(plant, model, ctrl, traj, duration, opts):
+def _run(plant, model, ctrl, traj, duration, opts, check_joint_limits: bool):
     from ..control.laws import DigitalComputedTorqueLaw, encoder_resolution
     from ..simulate.results import SimulationDiverged
     from ..simulate.sampled import simulate_sampled
@@ -55,7 +55,8 @@ def _run(plant, model, ctrl, traj, duration, opts):
     qres = None if opts.encoder_counts is None else encoder_resolution(plant.motors.r, np.array(opts.encoder_counts))
     law = DigitalComputedTorqueLaw(controller=ctrl, model=model, quantization=qres, velocity=opts.velocity)
     try:
-        run = simulate_sampled(plant, law, traj, duration, saturate=opts.saturate, delay_samples=opts.delay_samples)
+        run = simulate_sampled(plant, law, traj, duration, saturate=opts.saturate, delay_samples=opts.delay_samples,
+                               check_joint_limits=check_joint_limits)
         return run, None
     except SimulationDiverged as exc:
         return exc.partial_result, classify_failure(exc)
@@ -89,7 +90,7 @@ def compile_kernels(study) -> None:
     plant0, plantL, model, _, _ = _plants(study, opts)
     ctrl = discretize_pd(study.gains(), Ts=opts.Ts_s, method=_STABLE_METHOD)
     for plant in (plant0, plantL):
-        _run(plant, model, ctrl, study.trajectory(), opts.Ts_s, opts)
+        _run(plant, model, ctrl, study.trajectory(), opts.Ts_s, opts, study.check_joint_limits)
 
 
 def inductance_study(study, *, duration: float | None = None, sweep=SWEEP_TIME_CONSTANTS_S) -> dict:
@@ -147,7 +148,7 @@ def inductance_study(study, *, duration: float | None = None, sweep=SWEEP_TIME_C
     runs = {}
     for meth in methods:
         for label, pl in (("without_L", plant0), ("with_L", plantL)):
-            run, failed = _run(pl, model, ctrls[meth], traj, T, opts)
+            run, failed = _run(pl, model, ctrls[meth], traj, T, opts, study.check_joint_limits)
             r = rho[meth][label]
             v = failed if failed is not None else classify_run(run, spectral_radius=r)
             runs[f"{meth}_{label}"] = {"method": meth, "L_H": (L if label == "with_L" else 0 * L).tolist(),
@@ -161,7 +162,7 @@ def inductance_study(study, *, duration: float | None = None, sweep=SWEEP_TIME_C
         pl = plant0.with_motors(plant0.motors.replace(L=R * tau))
         radii = {meth: spectral_radius_inductance(c, pl, pose, delay_samples=opts.delay_samples,
                                                   velocity=opts.velocity) for meth, c in ctrls.items()}
-        run, failed = _run(pl, model, ctrls[_STABLE_METHOD], traj, T, opts)
+        run, failed = _run(pl, model, ctrls[_STABLE_METHOD], traj, T, opts, study.check_joint_limits)
         err = float(np.max(run.summary().max_abs_error_rad)) if failed is None else float("inf")
         flips = [meth for meth in ctrls if (radii[meth] < 1) != (rho[meth]["without_L"] < 1)]
         change = abs(err - base_err) / base_err
