@@ -183,6 +183,27 @@ def test_paper_row_equals_the_plain_run(rows):
     assert np.allclose(rows["Tustin, as the paper"].max_abs_error_rad, r.summary().max_abs_error_rad, rtol=1e-12)
 
 
+@pytest.mark.parametrize("design, simulated, case_method", [
+    ({}, "prewarp", "tustin"),                                        # was a RuntimeError
+    ({"derivative_filter_tau_s": 0.002}, "filtered_tustin", "tustin"),  # was a RuntimeError
+    ({"derivative_filter_tau_s": 0.002}, "tustin", "filtered_tustin"),  # was a RuntimeError
+    ({"prewarp_rad_s": 60.0}, "tustin", "prewarp"),
+])
+def test_a_case_of_another_method_is_that_methods_study_run(design, simulated, case_method):
+    """A case that changes the method runs the study of that method: its own prewarp frequency and
+    derivative filter (the design's), none of the simulated method's."""
+    study = STUDY.with_changes({"design": design, "simulation": {"method": simulated}})
+    (row,) = sensitivity_runs(study, [SensitivityCase("m", {"method": case_method})], duration=0.5,
+                              drive_loop=False)
+    ref = study.with_changes({"simulation": {"method": case_method}}).simulate_digital(duration=0.5, output="dense")
+    assert row.method == case_method
+    np.testing.assert_allclose(row.max_abs_error_rad, ref.summary().max_abs_error_rad, rtol=1e-12, atol=0)
+    if case_method != "tustin":   # the design's value takes effect: the default one gives another run
+        plain = STUDY.with_changes({"simulation": {"method": case_method}}).simulate_digital(duration=0.5,
+                                                                                             output="dense")
+        assert np.max(np.abs(row.max_abs_error_rad / plain.summary().max_abs_error_rad - 1)) > 1e-4
+
+
 def test_table_and_dict(rows):
     text = format_sensitivity_table(rows.values())
     assert text.count("\n") == len(rows) + 1 and "| case |" in text

@@ -106,9 +106,13 @@ def default_cases(n: int, counts: float = DEFAULT_ENCODER_COUNTS) -> tuple:
 
 
 def _options(study, base, changes: dict):
-    changes = dict(changes)
-    if changes.get("method") == "prewarp" and base.prewarp_rad_s is None:
-        changes["prewarp_rad_s"] = study.design_spec().prewarp_rad_s
+    """``base`` with ``changes``; a new method brings its own prewarp and filter fields (the design's)
+    unless the changes give them, as the study of that method has (:func:`dfl.study.options.method_fields`)."""
+    from ..study.options import method_fields
+
+    if "method" in changes:
+        spec = study.design_spec()
+        changes = {**method_fields(changes["method"], spec.prewarp_rad_s, spec.derivative_filter_tau_s), **changes}
     return dataclasses.replace(base, **changes)
 
 

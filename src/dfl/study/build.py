@@ -26,7 +26,7 @@ from ..models.motors import COULOMB_VELOCITY_BAND_RAD_S, motors_from_table
 from .builtins import _builtin_schema, _validate_schema
 from .checks import _all_numbers
 from .errors import StudyError
-from .options import _MOTOR_SCALES, SimulationOptions
+from .options import _MOTOR_SCALES, SimulationOptions, method_fields
 from .schema import MotorsSection, RobotSection, StudySchema, TrajectorySection, check_study_prewarp
 from .summary import study_summary
 from .sweep_check import check_sweep
@@ -404,9 +404,7 @@ class Study:
                             if np.any(scales[key] != 1.0))
         return SimulationOptions(
             duration_s=float(s.duration_s), Ts_s=Ts, method=method,
-            prewarp_rad_s=float(d.prewarp_rad_s) if method == "prewarp" else None,
-            derivative_filter_tau_s=(None if method != "filtered_tustin" or d.derivative_filter_tau_s is None
-                                     else float(d.derivative_filter_tau_s)),
+            **method_fields(method, d.prewarp_rad_s, d.derivative_filter_tau_s),
             delay_samples=int(s.delay_samples), velocity=s.velocity_source,
             encoder_counts=None if counts is None else tuple(float(c) for c in counts),
             saturate=s.saturate, mass_scale=tuple(float(x) for x in _joint_array(m.mass_scale, n)),

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..design.discretize import discretize_pd
 
-__all__ = ["SimulationOptions", "OPTION_KEYS", "option_study_keys"]
+__all__ = ["SimulationOptions", "OPTION_KEYS", "option_study_keys", "method_fields"]
 
 _MOTOR_SCALES = (("Jm_scale", "Jm"), ("bm_scale", "bm"), ("km_scale", "km"), ("kb_scale", "kb"), ("R_scale", "R"))
 
@@ -124,6 +124,20 @@ class SimulationOptions:
         return {"mass_scale": np.array(self.mass_scale) if self.mass_scale else 1.0,
                 "payload_kg": self.payload_kg, "payload_com": np.array(self.payload_com_m),
                 "motor_scale": {k: np.array(v) for k, v in self.motor_scale} or None}
+
+
+def method_fields(method: str, prewarp_rad_s: float, derivative_filter_tau_s: float | None) -> dict:
+    """The :class:`SimulationOptions` fields that one method only reads, for ``method``.
+
+    ``prewarp_rad_s`` (rad/s) is the options' only for ``"prewarp"`` and
+    ``derivative_filter_tau_s`` (s, None: the default filter) only for ``"filtered_tustin"``;
+    otherwise both are None. The design's values are given: the study's ``[design]``
+    (:meth:`dfl.study.Study.simulation_options`), or its design spec when a perturbation
+    changes the method (:mod:`dfl.report.sensitivity_runs`).
+    """
+    return {"prewarp_rad_s": float(prewarp_rad_s) if method == "prewarp" else None,
+            "derivative_filter_tau_s": (None if method != "filtered_tustin" or derivative_filter_tau_s is None
+                                        else float(derivative_filter_tau_s))}
 
 
 def _plain(value):
