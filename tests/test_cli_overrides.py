@@ -199,3 +199,32 @@ def test_the_console_script_points_at_main():
     import subprocess
     p = subprocess.run([sys.executable, "-m", "dfl.cli", "--version"], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0 and p.stdout.startswith("dfl ")
+
+
+@pytest.mark.parametrize("option", [["--Ts", "0.005"], ["--prewarp", "30"], ["--delay", "1"],
+                                    ["--encoder-counts", "100"], ["--velocity", "backward_difference"]])
+def test_an_option_the_continuous_loop_does_not_read_is_refused(tmp_path, capsys, option):
+    """The continuous loop has no sampler, prewarping, delay, encoder or velocity estimate: each of
+    these options changed nothing of its run (the same metrics to the last bit) and is refused."""
+    out = tmp_path / "run"
+    code, stdout, err = _run(capsys, "simulate", "--method", "continuous", "--duration", "0.05", *option,
+                             "--out", str(out))
+    assert code == 2 and stdout == "" and not out.exists()
+    assert err.startswith(f"dfl simulate: error: {option[0]}: the continuous loop (--method continuous)")
+    assert "tustin, prewarp, backward, filtered_tustin" in err
+    # the same option with a digital method is taken
+    assert main(["simulate", "--method", "prewarp", "--duration", "0.05", *option, "--json"]) == 0
+
+
+def test_prewarp_with_another_method_is_refused(capsys):
+    for argv, source in ((["--method", "backward"], "(--method)"), ([], "(the study's simulation.method)")):
+        code, stdout, err = _run(capsys, "simulate", *argv, "--prewarp", "30", "--duration", "0.05")
+        method = "backward" if argv else "tustin"
+        assert code == 2 and stdout == ""
+        assert err.strip() == (f"dfl simulate: error: --prewarp: only --method prewarp reads the prewarping "
+                               f"frequency; the simulated method is {method} {source}")
+    # a study that simulates the prewarped Tustin takes it without --method
+    study = PUMA.read_text().replace('method = "tustin"', 'method = "prewarp"')
+    args = build_parser().parse_args(["simulate", "--prewarp", "30"])
+    from dfl.cli.simulate import _simulate_study
+    assert _simulate_study(parse_study(study), args).simulation_options().prewarp_rad_s == 30.0

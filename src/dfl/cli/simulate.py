@@ -6,13 +6,16 @@ import sys
 
 from .common import _Progress, _add_config, _add_force, _load_study
 from .design import _add_gain_options
-from .overrides import option_names, overridden_study
+from .overrides import given_overrides, option_names, overridden_study
 
 __all__ = ["gains_from_args", "simulation_options_from_args"]
 
 #: The discretization methods, spelled out so that building the parser does not import dfl.design
 #: (0.6 s of scipy.signal): bad input is refused in well under a second (tests/test_cli.py checks the list).
 _METHODS = ("tustin", "prewarp", "backward", "filtered_tustin")
+#: The options that only the digital loop reads: the continuous loop has no sampler, prewarping,
+#: computation delay, encoder or velocity estimate.
+_DIGITAL_ONLY = ("--Ts", "--prewarp", "--delay", "--encoder-counts", "--velocity")
 
 
 def _add_simulate(sub) -> None:
@@ -55,6 +58,7 @@ def _simulate_study(study, args):
     """
     continuous = args.method == "continuous"
     method = study.simulation_method if args.method in (None, "continuous") else args.method
+    _check_options_used(args, method)
 
     def build(s):
         s.design_spec()
@@ -65,6 +69,26 @@ def _simulate_study(study, args):
             s.trajectory()
     return overridden_study(study, args, "simulate", build=build,
                             fixed={"design.methods": [method], "design.compare_Ts_s": []})
+
+
+def _check_options_used(args, method: str) -> None:
+    """Refuse an option that the run would not read (ValueError naming it), before any work.
+
+    The continuous loop reads none of :data:`_DIGITAL_ONLY`; ``--prewarp`` only the
+    prewarped Tustin (``method``: the simulated one, ``--method`` or the study's).
+    """
+    given = [o.option for o, _ in given_overrides(args, "simulate")]
+    if args.method == "continuous":
+        unused = [o for o in _DIGITAL_ONLY if o in given]
+        if unused:
+            raise ValueError(f"{', '.join(unused)}: the continuous loop (--method continuous) has no sampling "
+                             f"period, prewarping, computation delay, encoder or velocity estimate; give "
+                             f"{'it' if len(unused) == 1 else 'them'} with a digital --method "
+                             f"({', '.join(_METHODS)})")
+    elif "--prewarp" in given and method != "prewarp":
+        source = "--method" if args.method else "the study's simulation.method"
+        raise ValueError(f"--prewarp: only --method prewarp reads the prewarping frequency; the simulated method "
+                         f"is {method} ({source})")
 
 
 def simulation_options_from_args(study, args):
