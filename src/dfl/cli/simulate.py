@@ -126,6 +126,7 @@ def _run_simulate(args) -> int:
     from ..report.reproduce import run_verdict, write_run
     from ..report.tables import format_table
     from ..simulate import SimulationDiverged
+    from ..simulate.sampled import current_report
     from ..simulate.trajectories import check_limits, from_csv
     study = _simulate_study(_load_study(args), args)
     opts, gains = study.simulation_options(), study.gains()
@@ -164,9 +165,10 @@ def _run_simulate(args) -> int:
     progress("done", 1.0)
     verdict = run_verdict(result, plant, controller=controller, trajectory=traj, velocity=opts.velocity)
     summary = result.summary().to_dict()
+    currents = current_report(result, plant.motors)
     if args.json:
         print(json.dumps({"run": summary, "kind": result.kind, "method": result.method, "Ts_s": result.Ts,
-                          "delay_samples": result.delay_samples, "verdict": verdict.verdict,
+                          "delay_samples": result.delay_samples, "currents": currents, "verdict": verdict.verdict,
                           "verdict_evidence": verdict.to_dict()}, indent=2, allow_nan=False))
     else:
         label = ("continuous" if continuous
@@ -177,6 +179,11 @@ def _run_simulate(args) -> int:
                  f"{summary['max_abs_voltage_V'][j]:.4g}", f"{summary['saturated_fraction'][j]:.1%}",
                  f"{summary['max_abs_load_torque_Nm'][j]:.4g}"] for j in range(study.n)]
         print(format_table(header, rows))
+        print(f"peak armature current ({currents['current_source']}), A: "
+              + ", ".join(f"{v:.4g}" for v in currents["peak_current_A"]))
+        if currents["over_I_max_fraction"] is not None:
+            over = currents["over_I_max_fraction"]
+            print("beyond I_max (reported, not enforced): " + ", ".join(f"{v:.1%}" for v in over))
         print(f"verdict: {verdict.verdict} ({verdict.reason})")
     if not verdict.ok:
         print(f"dfl simulate: warning: the run is {verdict.verdict}, not converged: {verdict.reason}", file=sys.stderr)
@@ -185,7 +192,7 @@ def _run_simulate(args) -> int:
                  "delay_samples": opts.delay_samples, "velocity": opts.velocity,
                  "encoder_counts": opts.encoder_counts, "mass_scale": opts.mass_scale,
                  "payload_kg": opts.payload_kg, "coulomb": opts.coulomb, "saturate": opts.saturate,
-                 "trajectory": args.trajectory or "study", "Kp": gains.Kp, "Kd": gains.Kd}
+                 "trajectory": args.trajectory or "study", "Kp": gains.Kp, "Kd": gains.Kd, "currents": currents}
         files = write_run(result, args.out, V_max=study.plant().motors.V_max, extra=extra, force=args.force,
                           command=args.command_line, verdict=verdict)
         print(f"wrote {len(files)} files to {args.out}: {', '.join(files)}")

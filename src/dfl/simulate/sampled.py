@@ -34,7 +34,7 @@ from .results import SimulationResult
 from .runs import DEFAULT_ATOL, DEFAULT_Q_BOUND, DEFAULT_QD_BOUND, DEFAULT_RTOL, check_plant, diverged, interior_points
 from .trajectories import Trajectory, check_limits
 
-__all__ = ["simulate_sampled", "current_series"]
+__all__ = ["simulate_sampled", "current_series", "current_report"]
 
 
 def current_series(result: SimulationResult) -> np.ndarray:
@@ -48,6 +48,42 @@ def current_series(result: SimulationResult) -> np.ndarray:
     if cur is None:
         raise ValueError("this run has no recorded currents (run it with dfl.simulate.sampled.simulate_sampled)")
     return np.asarray(cur)
+
+
+def current_report(result: SimulationResult, motors) -> dict:
+    """Peak armature current per joint and, with ``motors.I_max``, the share of output points beyond it.
+
+    A run with currents as states (``L > 0``) reports its recorded ones
+    (``metadata["current_A"]``); a run on ``L = 0`` motors the algebraic current of the
+    paper's model, ``i = (V - (kb/r) qd) / R``, at its output points (exact there: the
+    current follows the voltage).
+
+    Parameters
+    ----------
+    result : SimulationResult
+    motors : dfl.models.motors.Motors
+        The simulated plant's motors (for ``L = 0``: ``kb``, ``r``, ``R``; ``I_max``).
+
+    Returns
+    -------
+    dict
+        ``current_source`` (``"state"`` or ``"algebraic"``), ``peak_current_A`` (n,),
+        ``I_max_A`` (n,) or None, ``over_I_max_fraction`` (n,) in [0, 1] or None. ``I_max`` is
+        reported, not enforced: the simulated drive has no current limit.
+    """
+    n = result.q.shape[1]
+    if "current_A" in result.metadata:
+        cur, source = np.asarray(result.metadata["current_A"]), "state"
+    else:
+        cur = (result.V - (motors.kb / motors.r)[None, :] * result.qd) / motors.R[None, :]
+        source = "algebraic"
+    peak = np.abs(cur).max(axis=0) if cur.shape[0] else np.zeros(n)
+    over = None
+    if motors.I_max is not None:
+        over = (np.mean(np.abs(cur) > motors.I_max[None, :], axis=0) if cur.shape[0] else np.zeros(n)).tolist()
+    return {"current_source": source, "peak_current_A": peak.tolist(),
+            "I_max_A": None if motors.I_max is None else np.asarray(motors.I_max).tolist(),
+            "over_I_max_fraction": over}
 
 
 def simulate_sampled(plant: Plant, law, trajectory: Trajectory, duration: float, *, x0=None, i0=None,
