@@ -189,8 +189,9 @@ class MotorsSection(_Section):
     V_max: PerJoint = _f(unit="V", desc="amplifier voltage limit, > 0")
     coulomb_pos: PerJoint = _f(0.0, unit="N*m", desc="Coulomb friction for positive velocity (motor side), >= 0")
     coulomb_neg: PerJoint = _f(0.0, unit="N*m", desc="Coulomb friction for negative velocity (motor side), <= 0")
-    coulomb: bool = _f(False, desc="include the Coulomb friction in the nominal plant (see also "
-                                   "simulation.mismatch.coulomb)")
+    coulomb: bool = _f(False, desc="the motors have this Coulomb friction in every run (the nominal plant "
+                                   "too); the controller never compensates it (its model torque has no "
+                                   "friction term), so the runs are those of simulation.mismatch.coulomb")
     encoder_counts: PerJoint | None = _f(None, unit="counts/rev", desc="encoder counts per motor revolution, > 0")
     L: PerJoint = _f(0.0, unit="H", desc="armature inductance, >= 0 (0: the paper's model; > 0: the current "
                                           "is a state of the simulated plant)")
