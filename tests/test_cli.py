@@ -331,3 +331,21 @@ def test_main_puts_the_sigterm_handler_back():
     before = signal.getsignal(signal.SIGTERM)
     assert main(["info", "--list"]) == 0
     assert signal.getsignal(signal.SIGTERM) is before
+
+
+def test_a_continuous_runs_summary_records_no_sampling_options(tmp_path):
+    # the continuous loop reads neither Ts, the delay, the quantization nor the velocity source: its
+    # summary.json must not claim the study's values for them (they were recorded before)
+    import json
+
+    from dfl.cli import main
+
+    out = tmp_path / "cont"
+    assert main(["simulate", "--method", "continuous", "--duration", "0.1", "--out", str(out)]) == 0
+    options = json.loads((out / "summary.json").read_text())["options"]
+    assert options["method"] == "continuous"
+    assert all(options[k] is None for k in ("Ts_s", "delay_samples", "velocity", "encoder_counts"))
+    out_d = tmp_path / "digital"
+    assert main(["simulate", "--duration", "0.1", "--out", str(out_d)]) == 0
+    options = json.loads((out_d / "summary.json").read_text())["options"]
+    assert options["Ts_s"] == 0.01 and options["delay_samples"] == 0 and options["velocity"] == "sampled"

@@ -151,7 +151,10 @@ def test_inductance_study_runs_with_currents_and_compensation(capsys):
     for r, b in zip(runs, base, strict=True):
         assert r.peak_current_A is not None and r.peak_current_A.shape == (6,)
         assert not np.array_equal(r.max_error_rad, b.max_error_rad)      # the compensation acts
-    assert runs[1].spectral_radius < 1 and base[1].verdict == "converged"
+    # the drive-loop analysis has no compensation term: the compensated run reports no radius (it used to
+    # report the uncompensated loop's, the same number as base[1]'s), the plain run its own
+    assert runs[1].spectral_radius is None and runs[0].spectral_radius is None
+    assert base[1].spectral_radius < 1 and base[1].verdict == "converged" and base[0].spectral_radius is not None
     # the continuous law runs on the plant with currents too (simulate_continuous with L > 0)
     assert check_compare_inputs(s, ["fl_continuous"], [2.0]) is not None
     assert main(["compare", "--controllers", "pid", "--move-times", "2"]) == 0

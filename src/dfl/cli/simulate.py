@@ -188,9 +188,12 @@ def _run_simulate(args) -> int:
     if not verdict.ok:
         print(f"dfl simulate: warning: the run is {verdict.verdict}, not converged: {verdict.reason}", file=sys.stderr)
     if args.out:
-        extra = {"method": "continuous" if continuous else opts.method, "Ts_s": opts.Ts_s,
-                 "delay_samples": opts.delay_samples, "velocity": opts.velocity,
-                 "encoder_counts": opts.encoder_counts, "mass_scale": opts.mass_scale,
+        # the continuous loop reads neither the sampling period nor the delay, quantization or velocity source
+        digital_only = {"Ts_s": opts.Ts_s, "delay_samples": opts.delay_samples, "velocity": opts.velocity,
+                        "encoder_counts": opts.encoder_counts}
+        if continuous:
+            digital_only = dict.fromkeys(digital_only)
+        extra = {"method": "continuous" if continuous else opts.method, **digital_only, "mass_scale": opts.mass_scale,
                  "payload_kg": opts.payload_kg, "coulomb": opts.coulomb, "saturate": opts.saturate,
                  "trajectory": args.trajectory or "study", "Kp": gains.Kp, "Kd": gains.Kd, "currents": currents}
         files = write_run(result, args.out, V_max=study.plant().motors.V_max, extra=extra, force=args.force,

@@ -172,7 +172,9 @@ class JobResult:
     spectral_radius : float or None
         Spectral radius of the loop on the electrically driven arm linearized at the hold
         pose (digital FL: :func:`~dfl.design.drive_loop.spectral_radius_inductance`; PID:
-        :func:`~dfl.design.drive_loop.pid_loop_matrix`); None for the continuous law.
+        :func:`~dfl.design.drive_loop.pid_loop_matrix`); None for the continuous law and for a
+        run with ``compensate_inductance`` on motors with ``L > 0`` (neither analysis models the
+        compensation's term).
     gains : dict
         The controller's gains (the PID's with their design).
     t_s : ndarray, shape (k,)
@@ -295,6 +297,8 @@ def run_job(job: CompareJob) -> JobResult:
             run = simulate_sampled(plant, law, traj, duration, saturate=opts.saturate,
                                    delay_samples=opts.delay_samples, compensate_inductance=job.compensate_inductance,
                                    check_joint_limits=limits, controller_name=name)
+        if job.compensate_inductance and electric:
+            rho = None   # the drive-loop analyses do not model the compensation: no radius to cross-check
         verdict = classify_run(run, spectral_radius=rho)
     except SimulationDiverged as exc:
         if exc.partial_result is None:   # nothing to measure: report the divergence itself
