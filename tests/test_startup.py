@@ -13,7 +13,7 @@ import pytest
 
 HEAVY = ("numba", "pinocchio", "scipy", "matplotlib", "control")
 
-PACKAGES = ("dfl", "dfl.models", "dfl.design", "dfl.control", "dfl.simulate")
+PACKAGES = ("dfl", "dfl.models", "dfl.design", "dfl.control", "dfl.simulate", "dfl.compare")
 
 
 def _imported_after(code: str) -> set[str]:
@@ -26,7 +26,7 @@ def test_dfl_help_imports_no_heavy_library():
     code = ("import runpy, sys\nsys.argv = ['dfl', '--help']\n"
             "try:\n    runpy.run_module('dfl', run_name='__main__', alter_sys=True)\n"
             "except SystemExit as exc:\n    assert exc.code in (0, None), exc.code\n")
-    assert not _imported_after(code) & set(HEAVY)
+    assert not _imported_after(code) & {*HEAVY, "numpy"}     # the parser needs no array library either
 
 
 def test_import_dfl_and_its_packages_imports_no_heavy_library():

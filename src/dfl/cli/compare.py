@@ -11,7 +11,7 @@ __all__: list[str] = []
 
 # ----------------------------------------------------------------------------- compare
 def _add_compare(sub) -> None:
-    from ..compare.engine import CONTROLLERS, DEFAULT_CONTROLLERS
+    from ..compare.controllers import CONTROLLERS, DEFAULT_CONTROLLERS
 
     p = sub.add_parser("compare", help="PID against feedback linearization as the motion gets faster",
                        description="Run every controller on the study's motion played at each move time and "

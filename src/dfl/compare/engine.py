@@ -45,19 +45,7 @@ __all__ = ["CONTROLLERS", "DEFAULT_CONTROLLERS", "CompareJob", "JobResult", "Com
            "run_job", "run_compare", "velocity_limits", "default_move_times", "scaled_trajectory",
            "check_compare_inputs", "SETTLE_S"]
 
-_FL_METHODS = ("tustin", "prewarp", "backward", "filtered_tustin")
-
-#: Controller names and what they are.
-CONTROLLERS = {
-    "pid": "independent-joint PID on the voltage, gains from the model (no feed-forward)",
-    "pid_gravity": "PID on the voltage + gravity feed-forward R km^-1 r g(q_d)",
-    "pid_ff": "PID on the voltage + gravity, velocity and acceleration feed-forward",
-    "fl_continuous": "continuous feedback linearization (computed torque, evaluated continuously)",
-    **{f"fl_{m}": f"digital feedback linearization (digital computed torque with the study's model), "
-                  f"D(z) by {m}" for m in _FL_METHODS},
-}
-#: ``dfl compare``'s default controllers.
-DEFAULT_CONTROLLERS = ("pid", "pid_gravity", "pid_ff", "fl_backward", "fl_tustin")
+from .controllers import CONTROLLERS, DEFAULT_CONTROLLERS
 #: Minimum hold time after the move, s (the verdict looks at the last second).
 SETTLE_S = 1.0
 #: Number of default move times.
