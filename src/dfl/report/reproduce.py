@@ -378,7 +378,9 @@ def reproduce(study=None, out_dir="out", *, duration: float | None = None, backe
         The command recorded in the directory's manifest (:data:`dfl._io.MANIFEST`).
     long_duration : float or None
         The long horizon, s (default :data:`LONG_DURATION_S`): the long runs (see
-        :func:`run_paper_scenario`) and the long horizon of the perturbation table.
+        :func:`run_paper_scenario`) and the long horizon of the perturbation table. None: no
+        long runs; the table, whose cells have a long-horizon verdict, then uses
+        :data:`LONG_DURATION_S`.
     check_joint_limits : bool, optional
         Default: the study's ``trajectory.check_limits``.
     workers : int or None
