@@ -430,3 +430,73 @@ def test_report_prints_the_sensitivity_table(study, paper_design):
                               "computation delay, over 2 s (the paper's horizon) and 10 s: ")
     assert "\n\n" + format_sensitivity_table(table) + "\n\n## Runs (per joint, from summary.json)" in section
     assert "| nominal | backward | 2 mrad, 0 % sat, converged | 2 mrad, 0 % sat, converged |" in section
+
+
+def test_growth_finding_quotes_the_window_the_verdict_looked_at(study, paper_design):
+    """A run shorter than the verdict's 1 s window: the finding says the span the fit covered (the whole
+    0.5 s run, as the verdict's own reason says), not the 1 s of the window parameter."""
+    from dfl.simulate.verdict import RunVerdict, classify_run
+
+    drive = analyze_drive_loops(paper_design, study.plant(), hold_pose(study))
+    runs = good_runs(0.5)
+    verdicts = {"digital_tustin": RunVerdict("growing", "grows", 1.0468, 95.0, 0.0, 0.002, 1e-6)}
+    text = format_report(study, paper_design, runs, evaluate_claims(study, paper_design, runs, drive,
+                                                                    verdicts=verdicts), FIGURE_FILES, drive, None,
+                         verdicts)
+    t = runs["digital_tustin"].t_samples
+    assert t[-1] - t[0] == pytest.approx(0.5, abs=1e-12)   # the window is the whole run
+    assert "per sample over the last 0.5 s; the linearized analysis" in text
+    assert "over the last 1 s" not in text
+    # the verdict's own reason names the same span
+    assert "of the last 0.5 s" in classify_run(runs["digital_tustin"]).reason
+
+
+def test_long_horizon_finding_does_not_say_a_failed_claim_held(study, paper_design):
+    """Claims that already fail at the paper's horizon are not listed among those that "hold at the paper's
+    horizon" and stop holding later; each list has the claims the synthetic runs make it have."""
+    thr = PAPER["max_error"]
+    runs = {**good_runs(), "digital_tustin": make_run(error=1.25 * thr),   # fails at once, at both horizons
+            "continuous_long": make_run(6.0, kind="continuous"),
+            "digital_tustin_long": make_run(6.0, error=1.25 * thr, sat_from=3.0)}   # saturates from 3 s only
+    claims = evaluate_claims(study, paper_design, runs)
+    c = by_id(claims)
+    assert c["digital_error"].verdict == "does not hold" and c["digital_error"].stops_holding_s == 0.0
+    assert c["continuous_vs_digital"].verdict == "does not hold"
+    assert c["continuous_vs_digital"].stops_holding_s == 0.0
+    assert c["voltages"].verdict == "holds" and c["voltages"].stops_holding_s == pytest.approx(3.0)
+    text = format_report(study, paper_design, runs, claims, FIGURE_FILES)
+    assert ("Claims that hold at the paper's horizon stop holding: motor voltages within limits (Fig. 9) at "
+            "t = 3 s.") in text
+    assert ("Claims that do not hold at the paper's horizon already fail from: digital tracking error (Fig. 8) at "
+            "t = 0 s; no significant difference between continuous and digital control (Sect. VII) at t = 0 s.") in text
+    # nothing fails: no second sentence
+    ok = {**good_runs(), "continuous_long": make_run(6.0, kind="continuous"),
+          "digital_tustin_long": make_run(6.0, error=0.002)}
+    text = format_report(study, paper_design, ok, evaluate_claims(study, paper_design, ok), FIGURE_FILES)
+    assert "Every claim about simulated behaviour that holds at the paper's horizon still holds." in text
+    assert "already fail" not in text
+
+
+def test_continuous_error_finding_names_the_causes_the_run_has(study, paper_design, tmp_path):
+    """The continuous loop's error is put down to what this study and run have: saturation (its share of the
+    output points), the study's mismatch, armature inductance; not to a mismatch the study does not have."""
+    sat_run = make_run(2.0, kind="continuous", error=0.001, sat_from=1.0)   # saturated from t = 1 s: 101 of 201 points
+    assert np.count_nonzero(sat_run.saturated[:, 0]) == 101 and len(sat_run.t) == 201
+    runs = {**good_runs(), "continuous": sat_run}
+    assert not study.simulation_options().has_mismatch and not study.plant().motors.has_inductance
+    text = format_report(study, paper_design, runs, evaluate_claims(study, paper_design, runs), FIGURE_FILES)
+    assert ("- **Continuous loop.** The continuous tracking error reaches 0.001 rad: the motor voltage is at its "
+            f"limit on {101 / 201:.1%} of the run's output points (worst joint), so feedback linearization does not "
+            "cancel the dynamics exactly.") in text.splitlines()
+    assert "mismatch" not in text.split("**Continuous loop.**")[1].splitlines()[0]
+    # a study with a payload the controller does not know, and a run that does not saturate
+    toml = builtin_study_path("puma560").read_text()
+    assert toml.count("payload_kg = 0.0") == 1
+    path = tmp_path / "payload.toml"
+    path.write_text(toml.replace("payload_kg = 0.0", "payload_kg = 1.0"))
+    heavy = load_study(path)
+    runs = {**good_runs(), "continuous": make_run(2.0, kind="continuous", error=0.001)}
+    text = format_report(heavy, paper_design, runs, evaluate_claims(heavy, paper_design, runs), FIGURE_FILES)
+    assert ("- **Continuous loop.** The continuous tracking error reaches 0.001 rad: the simulated plant differs "
+            "from the controller's model (this study's mismatch), so feedback linearization does not cancel the "
+            "dynamics exactly.") in text.splitlines()

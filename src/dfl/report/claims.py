@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from ..simulate.results import alternating_component
+from ..simulate.verdict import final_window_span_s
 
 __all__ = ["Claim", "evaluate_claims", "format_report", "alternating_component"]
 
@@ -471,9 +472,10 @@ def _findings(study, design, runs, drive=(), claims=(), verdicts=None) -> list[s
             vl = (verdicts or {}).get("digital_tustin_long")
             tus = next((a for a in drive if a.method == "tustin" and a.delay_samples == dig.delay_samples), None)
             if v is not None and tus is not None and np.isfinite(v.growth_factor_per_sample):
+                span = final_window_span_s(dig, v.window_s)
                 line += (f" In the simulated Tustin run ({float(dig.t[-1]):g} s, verdict: {v.verdict}) the voltage "
                          f"oscillation changes by x{v.growth_factor_per_sample:.4f} per sample over the last "
-                         f"{v.window_s:g} s; the linearized analysis at the hold pose predicts |z| = "
+                         f"{span:.3g} s; the linearized analysis at the hold pose predicts |z| = "
                          f"{tus.max_pole_magnitude:.4f}.")
             if vl is not None:
                 line += f" Over the long horizon the Tustin run is {vl.verdict}."
@@ -486,9 +488,8 @@ def _findings(study, design, runs, drive=(), claims=(), verdicts=None) -> list[s
                    f"{cerr:.1g} rad (round-off): feedback linearization cancels the "
                    f"dynamics exactly. Every error of the digital runs comes from sampling, hold and digitizing.")
     else:
-        out.append(f"- **Continuous loop.** The continuous tracking error reaches {cerr:.3g} rad: the simulated "
-                   f"plant differs from the controller's model (this study's mismatch), so feedback linearization "
-                   f"does not cancel the dynamics exactly.")
+        out.append(f"- **Continuous loop.** The continuous tracking error reaches {cerr:.3g} rad: "
+                   f"{_continuous_error_causes(study, cont)}.")
     verdicts = verdicts or {}
     longs = [n for n in ("digital_tustin_long", "digital_prewarp_long") if n in runs]
     if longs:
@@ -501,12 +502,33 @@ def _findings(study, design, runs, drive=(), claims=(), verdicts=None) -> list[s
             parts.append(f"{label} is "
                          f"{v.verdict if v is not None else 'unclassified'}"
                          + (f" ({v.reason})" if v is not None else ""))
-        stops = [c for c in claims if c.stops_holding_s is not None]
+        stops = [c for c in claims if c.stops_holding_s is not None and c.verdict == "holds"]
+        failed = [c for c in claims if c.stops_holding_s is not None and c.verdict != "holds"]
         out.append(f"- **Over the long horizon ({TL:g} s).** " + "; ".join(parts) + "."
                    + ((" Claims that hold at the paper's horizon stop holding: "
                        + "; ".join(f"{c.claim} at t = {c.stops_holding_s:.3g} s" for c in stops) + ".") if stops else
-                      " Every claim about simulated behaviour that holds at the paper's horizon still holds."))
+                      " Every claim about simulated behaviour that holds at the paper's horizon still holds.")
+                   + ((" Claims that do not hold at the paper's horizon already fail from: "
+                       + "; ".join(f"{c.claim} at t = {c.stops_holding_s:.3g} s" for c in failed) + ".")
+                      if failed else ""))
     return out
+
+
+def _continuous_error_causes(study, summary) -> str:
+    """Why the continuous loop does not track to round-off: what of saturation, the study's mismatch and
+    armature inductance this run has (``summary``: the continuous run's :class:`RunSummary`)."""
+    sat = float(np.max(summary.saturated_fraction))
+    causes = []
+    if sat > 0:
+        causes.append(f"the motor voltage is at its limit on {sat:.1%} of the run's output points (worst joint)")
+    if study.simulation_options().has_mismatch:
+        causes.append("the simulated plant differs from the controller's model (this study's mismatch)")
+    if study.plant().motors.has_inductance:
+        causes.append("the simulated motors have armature inductance, the controller's model has none")
+    if not causes:
+        return ("the run has no saturation, no model mismatch and no armature inductance, yet feedback "
+                "linearization does not cancel the dynamics exactly")
+    return "; ".join(causes) + ", so feedback linearization does not cancel the dynamics exactly"
 
 
 def _num(x, fmt):

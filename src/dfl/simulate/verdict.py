@@ -52,7 +52,7 @@ import numpy as np
 from .results import SimulationDiverged
 
 __all__ = ["VERDICTS", "RunVerdict", "RunSeries", "classify_run", "classify_failure", "DEFAULT_TOLERANCE_RAD",
-           "FINAL_WINDOW_S", "SATURATED_FRACTION_LIMIT", "GROWTH_LIMIT"]
+           "FINAL_WINDOW_S", "SATURATED_FRACTION_LIMIT", "GROWTH_LIMIT", "final_window_span_s"]
 
 VERDICTS = ("converged", "bounded", "saturating", "growing", "diverged")
 
@@ -187,6 +187,24 @@ def _sample_series(result: RunSeries):
             np.asarray(result.error, float))
 
 
+def _in_final_window(t: np.ndarray, window_s: float) -> np.ndarray:
+    """The samples of the final window: the last ``window_s`` seconds (the whole of a shorter run)."""
+    return t >= float(t[-1]) - window_s - 1e-12
+
+
+def final_window_span_s(result: RunSeries, window_s: float = FINAL_WINDOW_S) -> float:
+    """Length of the final window :func:`classify_run` looks at, s: from its first sample to its last.
+
+    ``window_s`` for a run longer than the window; less for a shorter run (whose window is the
+    whole run); nan for a run without output.
+    """
+    t = _sample_series(result)[0]
+    if t.size == 0:
+        return math.nan
+    tw = t[_in_final_window(t, window_s)]
+    return float(tw[-1] - tw[0])
+
+
 def _slope_with_error(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     """Least-squares slope of ``y(x)`` and its standard error (0 for fewer than 3 points)."""
     xc = x - x.mean()
@@ -268,8 +286,7 @@ def classify_run(result: RunSeries, *, spectral_radius: float | None = None,
         return RunVerdict("diverged", "the run's results are not finite", math.nan, math.nan, 0.0, final_error,
                           math.nan, rho, None if rho is None else rho > 1, window_s, "diverged")
 
-    t_end = float(t[-1])
-    in_window = t >= t_end - window_s - 1e-12
+    in_window = _in_final_window(t, window_s)
     Vw, satw, errw, tw = V[in_window], sat[in_window], err[in_window], t[in_window]
     sat_frac = float(satw.mean(axis=0).max()) if satw.size else 0.0
     half = tw >= tw[0] + 0.5 * (tw[-1] - tw[0]) - 1e-12
