@@ -140,6 +140,27 @@ def test_findings_on_synthetic_runs():
     assert "grows faster than" in f["sentences"][0] and "20x" in f["sentences"][0]
 
 
+def test_findings_say_why_no_growth_rate_is_fitted():
+    """A single move time without saturation: the sentence says the fit needs two runs and how many each
+    controller has (1 of 1), not that saturation left too few; with a saturated PID run the counts follow."""
+    from dfl.compare.engine import JobResult
+
+    def jr(c, T, err, sat):
+        return JobResult(c, T, T + 1, np.full(2, 1.0 / T), np.full(2, err), np.full(2, err), np.full(2, 10.0),
+                         np.full(2, sat), None, "bounded" if not sat else "saturating", "", None)
+    f = findings([jr("pid_ff", 2.0, 0.012, 0), jr("fl_backward", 2.0, 0.004, 0)])
+    assert f["sentences"] == ["pid_ff vs fl_backward: pid_ff's error is 3x fl_backward's at 2 s (no growth rate: "
+                              "its fit needs two runs that neither saturate nor grow or diverge; pid_ff has 1, "
+                              "fl_backward 1, of 1 move time)."]
+    # two move times, the PID saturating at the faster one: pid 1 run to fit, fl_backward 2
+    f = findings([jr("pid", 2.0, 0.01, 0), jr("pid", 1.0, 0.09, 0.1), jr("fl_backward", 2.0, 0.001, 0),
+                  jr("fl_backward", 1.0, 0.003, 0)])
+    assert f["growth_exponent"]["fl_backward"] == pytest.approx(np.log2(3.0), rel=1e-12)
+    assert f["sentences"] == ["pid vs fl_backward: pid's error is 30x fl_backward's at 1 s (no growth rate: its "
+                              "fit needs two runs that neither saturate nor grow or diverge; pid has 1, "
+                              "fl_backward 2, of 2 move times)."]
+
+
 def test_inductance_study_runs_with_currents_and_compensation(capsys):
     text = builtin_study_path("puma560").read_text().replace(
         "\nL = 0.0\n", "\nL = [2.1e-3, 2.1e-3, 2.1e-3, 4.0e-3, 4.0e-3, 4.0e-3]\nI_max = 8.0\n", 1)

@@ -48,10 +48,14 @@ def _saturates(r: JobResult) -> bool:
     return bool(np.max(r.saturated_fraction) > 0.0)
 
 
+def _fit_runs(rs: list[JobResult]) -> list[JobResult]:
+    """The runs a growth exponent is fitted over: no saturation, verdict converged or bounded, an error > 0."""
+    return [r for r in rs if not _saturates(r) and r.verdict in ("converged", "bounded") and _worst(r) > 0]
+
+
 def _slope(rs: list[JobResult]) -> float:
-    """Least-squares exponent a of max error ~ (peak speed)^a over runs that did not saturate."""
-    pts = [(math.log(_speed(r)), math.log(_worst(r))) for r in rs
-           if not _saturates(r) and r.verdict in ("converged", "bounded") and _worst(r) > 0]
+    """Least-squares exponent a of max error ~ (peak speed)^a over :func:`_fit_runs` (nan with fewer than 2)."""
+    pts = [(math.log(_speed(r)), math.log(_worst(r))) for r in _fit_runs(rs)]
     if len(pts) < 2:
         return math.nan
     x, y = np.array(pts).T
@@ -114,7 +118,9 @@ def findings(results: list[JobResult]) -> dict:
                         f"{hi['move_time_s']:g} s ({hi['pid_error_rad']:.3g} vs {hi['fl_error_rad']:.3g} rad).")
                 else:
                     sentences.append(f"{p} vs {f}: {p}'s error is {hi['ratio']:.3g}x {f}'s at {hi['move_time_s']:g} s "
-                                     f"(too few runs without saturation to fit a growth rate).")
+                                     f"(no growth rate: its fit needs two runs that neither saturate nor grow or "
+                                     f"diverge; {p} has {len(_fit_runs(by[p]))}, {f} {len(_fit_runs(by[f]))}, of "
+                                     f"{len(times)} move time{'s' if len(times) != 1 else ''}).")
     for T in sat_at:
         names = [c for c in by for r in by[c] if r.move_time_s == T and _saturates(r)]
         sentences.append(f"At a move time of {T:g} s both a PID and a feedback-linearizing controller hit the voltage "
