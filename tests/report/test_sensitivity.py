@@ -282,8 +282,10 @@ def test_built_table_findings():
     assert list(_built_table().findings) == [
         "tustin is not stable even without a perturbation: its nominal run is growing at 2 s and saturating at 10 s; "
         "its cells measure that instability as much as the perturbation.",
-        "filtered_tustin is not stable even without a perturbation: its nominal run is converged at 2 s and bounded "
-        "at 10 s; its cells measure that instability as much as the perturbation.",
+        # only bounded at 10 s: not settled, which says nothing about its stability (it was called
+        # "not stable even without a perturbation", which a bounded run does not show)
+        "filtered_tustin has not settled without a perturbation: its nominal run is converged at 2 s and bounded "
+        "at 10 s (not converged at both); its cells are not used to attribute effects to the perturbations.",
         "Stable designs (nominal run converged at both horizons): backward.",
         "On the stable designs, one-sample delay adds at most 2.1 mrad to max |e| and leaves every run converged.",
         "On the stable designs, encoder adds at most 0.4 mrad to max |e|; not converged (paper horizon / long): "
@@ -293,11 +295,10 @@ def test_built_table_findings():
         # 8 mrad against the best stable 1.4 mrad under the encoder: 5.71 times; Coulomb has no stable error
         "On tustin (delay 0) the same perturbations look 5.71 times worse at most ('encoder': 8 mrad, growing, "
         "against 1.4 mrad on the stable designs): that excess is tustin's own instability, not the perturbation's.",
-        "On filtered_tustin (delay 0) the same perturbations look 1.07 times worse at most ('encoder': 1.5 mrad, "
-        "converged, against 1.4 mrad on the stable designs): that excess is filtered_tustin's own instability, not "
-        "the perturbation's.",
-        "The worst stable-design cell is backward with delay 1 under 'one-sample delay': 3 mrad over 2 s, within "
-        "the paper's 8 mrad.",
+        # (no "own instability" sentence for filtered_tustin: it is not shown unstable)
+        # backward's Coulomb cell diverged: the worst cell is the worst that ran to the end, and says so
+        "The worst stable-design cell that ran to the end (diverged: backward delay 0 under 'Coulomb') is backward "
+        "with delay 1 under 'one-sample delay': 3 mrad over 2 s, within the paper's 8 mrad.",
     ]
 
 
@@ -321,12 +322,28 @@ def test_built_table_without_a_stable_design():
     cells = tuple(dataclasses.replace(c, verdict_long="bounded") if (c.perturbation, c.design, c.delay_samples)
                   == ("nominal", "backward", 0) else c for c in t.cells)
     f = sensitivity_findings(dataclasses.replace(t, cells=cells))
-    assert len(f) == 4 and f[0].startswith("backward is not stable even without a perturbation: its nominal run is "
+    assert len(f) == 4 and f[0].startswith("backward has not settled without a perturbation: its nominal run is "
                                            "converged at 2 s and bounded at 10 s")
     assert f[-1] == ("No design is converged in the nominal row: no effect below can be attributed to a "
                      "perturbation alone.")
     # a nominal row without delay 0: no design is judged either way
     assert _built_table(nominal_delays=(1,)).findings == (f[-1],)
+
+
+def test_an_unstable_design_no_worse_than_the_stable_ones_is_not_blamed():
+    # tustin grows in its nominal run, but under the encoder its error (1.2 mrad) is below the stable
+    # design's (1.4 mrad): "look 0.857 times worse ... that excess is tustin's own instability" would be
+    # false; the sentence says it is no worse
+    from dfl.report.sensitivity import sensitivity_findings
+
+    t = _built_table()
+    cells = tuple(dataclasses.replace(c, max_abs_error_rad=1.2e-3) if (c.perturbation, c.design, c.delay_samples)
+                  == ("encoder", "tustin", 0) else c for c in t.cells)
+    f = sensitivity_findings(dataclasses.replace(t, cells=cells))
+    ratio = 1.2e-3 / 1.4e-3     # the encoder is tustin's only row with a stable error (Coulomb diverged there)
+    assert ("On tustin (delay 0) the same perturbations look no worse than on the stable designs (at most "
+            f"{ratio:.3g} times, 'encoder': 1.2 mrad, growing, against 1.4 mrad on the stable designs).") in f
+    assert not any("tustin's own instability" in x for x in f)
 
 
 def test_built_table_markdown_and_rows():

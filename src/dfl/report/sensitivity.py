@@ -279,27 +279,41 @@ def _mrad(x) -> str:
     return "diverged" if x is None else f"{1e3 * x:.3g} mrad"
 
 
+#: Nominal-run verdicts that show a design unstable without any perturbation.
+_NOT_STABLE = frozenset({"growing", "saturating", "diverged"})
+
+
 def sensitivity_findings(table: SensitivityTable) -> list[str]:
     """What the numbers say: the designs' own instability apart from the perturbations' effects.
 
     A design is *stable* here when its nominal cell (delay 0) is ``converged`` at both
-    horizons. For each perturbation, the effect on the stable designs is the increase of
-    ``max |e|`` over the nominal cell with the same design and delay (the delay row is
-    compared with the nominal delay-0 cell); a cell whose verdict is not ``converged``
-    on a stable design is the perturbation's doing, one on an unstable design is not
-    evidence about the perturbation.
+    horizons, *unstable* when it is ``growing``, ``saturating`` or ``diverged`` at either, and
+    *not settled* otherwise (``bounded``: neither). For each perturbation, the effect on the
+    stable designs is the increase of ``max |e|`` over the nominal cell with the same design
+    and delay (the delay row is compared with the nominal delay-0 cell); a cell whose verdict
+    is not ``converged`` on a stable design is the perturbation's doing, one on an unstable
+    design is not evidence about the perturbation. The worst stable-design cell is the worst
+    that ran to the end; the diverged ones are named with it.
     """
     out = []
     designs = table.designs
     nominal = {(c.design, c.delay_samples): c for c in table.cells if c.perturbation == "nominal"}
     stable = [m for m in designs if (m, 0) in nominal and nominal[(m, 0)].verdict == "converged"
               and nominal[(m, 0)].verdict_long == "converged"]
-    unstable = [m for m in designs if m not in stable and (m, 0) in nominal]
-    for m in unstable:
+    judged = [m for m in designs if m not in stable and (m, 0) in nominal]
+    # a nominal run that grows, saturates or diverges shows an unstable design; one that is only
+    # bounded (not settled within a horizon) shows nothing either way and is not called unstable
+    unstable = [m for m in judged if {nominal[(m, 0)].verdict, nominal[(m, 0)].verdict_long} & _NOT_STABLE]
+    for m in judged:
         c = nominal[(m, 0)]
-        out.append(f"{m} is not stable even without a perturbation: its nominal run is {c.verdict} at "
-                   f"{table.duration_s:g} s and {c.verdict_long} at {table.long_duration_s:g} s; its cells "
-                   f"measure that instability as much as the perturbation.")
+        horizons = (f"its nominal run is {c.verdict} at {table.duration_s:g} s and {c.verdict_long} at "
+                    f"{table.long_duration_s:g} s")
+        if m in unstable:
+            out.append(f"{m} is not stable even without a perturbation: {horizons}; its cells measure that "
+                       f"instability as much as the perturbation.")
+        else:
+            out.append(f"{m} has not settled without a perturbation: {horizons} (not converged at both); its "
+                       f"cells are not used to attribute effects to the perturbations.")
     if not stable:
         out.append("No design is converged in the nominal row: no effect below can be attributed to a "
                    "perturbation alone.")
@@ -340,16 +354,26 @@ def sensitivity_findings(table: SensitivityTable) -> list[str]:
                 pairs.append((c.max_abs_error_rad / max(min(best), 1e-300), p.label, c, min(best)))
         if pairs:
             ratio, label, c, b = max(pairs, key=lambda x: x[0])
-            out.append(f"On {m} (delay 0) the same perturbations look {ratio:.3g} times worse at most "
-                       f"('{label}': {_mrad(c.max_abs_error_rad)}, {c.verdict}, against {_mrad(b)} on the "
-                       f"stable designs): that excess is {m}'s own instability, not the perturbation's.")
+            cited = (f"'{label}': {_mrad(c.max_abs_error_rad)}, {c.verdict}, against {_mrad(b)} on the stable "
+                     f"designs")
+            if ratio > 1.0:
+                out.append(f"On {m} (delay 0) the same perturbations look {ratio:.3g} times worse at most "
+                           f"({cited}): that excess is {m}'s own instability, not the perturbation's.")
+            else:
+                out.append(f"On {m} (delay 0) the same perturbations look no worse than on the stable designs "
+                           f"(at most {ratio:.3g} times, {cited}).")
     worst = [c for c in table.cells if c.design in stable and c.max_abs_error_rad is not None]
+    lost = [c for c in table.cells if c.design in stable and c.max_abs_error_rad is None]
     if worst:
         w = max(worst, key=lambda c: c.max_abs_error_rad)
         verdict = "within" if w.max_abs_error_rad <= TRACKING_SPEC_RAD else "beyond"
-        out.append(f"The worst stable-design cell is {w.design} with delay {w.delay_samples} under "
-                   f"'{w.label}': {_mrad(w.max_abs_error_rad)} over {table.duration_s:g} s, {verdict} the "
-                   f"paper's {1e3 * TRACKING_SPEC_RAD:g} mrad.")
+        head = "The worst stable-design cell"
+        if lost:   # a diverged cell has no max |e|: say so rather than let "the worst" pass over it
+            head += (" that ran to the end (diverged: "
+                     + "; ".join(f"{c.design} delay {c.delay_samples} under '{c.label}'" for c in lost) + ")")
+        out.append(f"{head} is {w.design} with delay {w.delay_samples} under '{w.label}': "
+                   f"{_mrad(w.max_abs_error_rad)} over {table.duration_s:g} s, {verdict} the paper's "
+                   f"{1e3 * TRACKING_SPEC_RAD:g} mrad.")
     return out
 
 
