@@ -225,3 +225,23 @@ def test_check_limits_false_lets_every_controller_run_outside_the_joint_limits()
                            check_joint_limits=False)
     assert np.max(ref.q[:, 2]) > upper + 0.2
     assert res["fl_backward"].max_error_rad == pytest.approx(ref.summary().max_abs_error_rad, rel=1e-12)
+
+
+def test_the_growth_sentence_quotes_the_speeds_each_exponent_was_fitted_over():
+    # move times 2, 1, 0.5 s (peak speeds 0.5, 1, 2 rad/s); the PID saturates at 0.5 s, FL does not:
+    # the rows compared (not both saturating) span 0.5-2 rad/s, but the PID's exponent is fitted over
+    # 0.5-1 rad/s only (2 runs) and FL's over 0.5-2 rad/s (3 runs); the sentence said "from 0.5 to 2 rad/s
+    # ... pid grows as speed^3" for both
+    from dfl.compare.engine import JobResult
+
+    def jr(c, T, err, sat):
+        return JobResult(c, T, T + 1, np.full(2, 1.0 / T), np.full(2, err), np.full(2, err), np.full(2, 10.0),
+                         np.full(2, sat), None, "bounded" if not sat else "saturating", "", None)
+    res = [jr("pid", 2.0, 0.01, 0), jr("pid", 1.0, 0.08, 0), jr("pid", 0.5, 0.5, 0.2),
+           jr("fl_backward", 2.0, 0.001, 0), jr("fl_backward", 1.0, 0.004, 0), jr("fl_backward", 0.5, 0.016, 0)]
+    f = findings(res)
+    assert f["growth_exponent"]["pid"] == pytest.approx(3.0, rel=1e-12)          # log2(0.08 / 0.01)
+    assert f["growth_exponent"]["fl_backward"] == pytest.approx(2.0, rel=1e-12)  # 0.001, 0.004, 0.016
+    s = f["sentences"][0]
+    assert "pid grows as speed^3.00 (fitted over 2 runs, 0.5 to 1 rad/s peak joint speed)" in s, s
+    assert "fl_backward as speed^2.00 (fitted over 3 runs, 0.5 to 2 rad/s peak joint speed)" in s, s

@@ -53,6 +53,12 @@ def _fit_runs(rs: list[JobResult]) -> list[JobResult]:
     return [r for r in rs if not _saturates(r) and r.verdict in ("converged", "bounded") and _worst(r) > 0]
 
 
+def _fit_span(rs: list[JobResult]) -> str:
+    """The peak joint speeds a growth exponent was fitted over, in words (its runs: :func:`_fit_runs`)."""
+    speeds = sorted(_speed(r) for r in _fit_runs(rs))
+    return f"fitted over {len(speeds)} runs, {speeds[0]:.3g} to {speeds[-1]:.3g} rad/s peak joint speed"
+
+
 def _slope(rs: list[JobResult]) -> float:
     """Least-squares exponent a of max error ~ (peak speed)^a over :func:`_fit_runs` (nan with fewer than 2)."""
     pts = [(math.log(_speed(r)), math.log(_worst(r))) for r in _fit_runs(rs)]
@@ -110,9 +116,8 @@ def findings(results: list[JobResult]) -> dict:
                 if math.isfinite(gp) and math.isfinite(gf):
                     faster = "grows faster than" if gp > gf else "does not grow faster than"
                     sentences.append(
-                        f"{p} vs {f}: from {lo['peak_speed_rad_s']:.3g} to {hi['peak_speed_rad_s']:.3g} rad/s "
-                        f"peak joint speed the max error of {p} grows as speed^{gp:.2f}, that of {f} as "
-                        f"speed^{gf:.2f}: the "
+                        f"{p} vs {f}: the max error of {p} grows as speed^{gp:.2f} ({_fit_span(by[p])}), "
+                        f"that of {f} as speed^{gf:.2f} ({_fit_span(by[f])}): the "
                         f"PID's error {faster} feedback linearization's. {p}'s error is "
                         f"{lo['ratio']:.3g}x {f}'s at {lo['move_time_s']:g} s and {hi['ratio']:.3g}x at "
                         f"{hi['move_time_s']:g} s ({hi['pid_error_rad']:.3g} vs {hi['fl_error_rad']:.3g} rad).")
