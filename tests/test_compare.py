@@ -125,12 +125,17 @@ def test_cli_json_and_report(tmp_path, capsys):
     assert "pid vs" not in capsys.readouterr().out
 
 
-def test_findings_on_synthetic_runs():
+def _job_result(c, T, err, sat):
+    """A synthetic JobResult of controller c at move time T: peak speed 1/T rad/s, max error err on both
+    joints, saturated fraction sat (verdict saturating if > 0, else bounded)."""
     from dfl.compare.engine import JobResult
 
-    def jr(c, T, err, sat):
-        return JobResult(c, T, T + 1, np.full(2, 1.0 / T), np.full(2, err), np.full(2, err), np.full(2, 10.0),
-                         np.full(2, sat), None, "bounded" if not sat else "saturating", "", None)
+    return JobResult(c, T, T + 1, np.full(2, 1.0 / T), np.full(2, err), np.full(2, err), np.full(2, 10.0),
+                     np.full(2, sat), None, "bounded" if not sat else "saturating", "", None)
+
+
+def test_findings_on_synthetic_runs():
+    jr = _job_result
     res = [jr("pid", 2.0, 0.01, 0), jr("pid", 1.0, 0.08, 0), jr("pid", 0.5, 0.5, 0.2),
            jr("fl_backward", 2.0, 0.001, 0), jr("fl_backward", 1.0, 0.004, 0), jr("fl_backward", 0.5, 0.2, 0.1)]
     f = findings(res)
@@ -143,11 +148,7 @@ def test_findings_on_synthetic_runs():
 def test_findings_say_why_no_growth_rate_is_fitted():
     """A single move time without saturation: the sentence says the fit needs two runs and how many each
     controller has (1 of 1), not that saturation left too few; with a saturated PID run the counts follow."""
-    from dfl.compare.engine import JobResult
-
-    def jr(c, T, err, sat):
-        return JobResult(c, T, T + 1, np.full(2, 1.0 / T), np.full(2, err), np.full(2, err), np.full(2, 10.0),
-                         np.full(2, sat), None, "bounded" if not sat else "saturating", "", None)
+    jr = _job_result
     f = findings([jr("pid_ff", 2.0, 0.012, 0), jr("fl_backward", 2.0, 0.004, 0)])
     assert f["sentences"] == ["pid_ff vs fl_backward: pid_ff's error is 3x fl_backward's at 2 s (no growth rate: "
                               "its fit needs two runs that neither saturate nor grow or diverge; pid_ff has 1, "
@@ -232,11 +233,7 @@ def test_the_growth_sentence_quotes_the_speeds_each_exponent_was_fitted_over():
     # the rows compared (not both saturating) span 0.5-2 rad/s, but the PID's exponent is fitted over
     # 0.5-1 rad/s only (2 runs) and FL's over 0.5-2 rad/s (3 runs); the sentence said "from 0.5 to 2 rad/s
     # ... pid grows as speed^3" for both
-    from dfl.compare.engine import JobResult
-
-    def jr(c, T, err, sat):
-        return JobResult(c, T, T + 1, np.full(2, 1.0 / T), np.full(2, err), np.full(2, err), np.full(2, 10.0),
-                         np.full(2, sat), None, "bounded" if not sat else "saturating", "", None)
+    jr = _job_result
     res = [jr("pid", 2.0, 0.01, 0), jr("pid", 1.0, 0.08, 0), jr("pid", 0.5, 0.5, 0.2),
            jr("fl_backward", 2.0, 0.001, 0), jr("fl_backward", 1.0, 0.004, 0), jr("fl_backward", 0.5, 0.016, 0)]
     f = findings(res)
