@@ -268,15 +268,11 @@ def analyze_drive_loop(controller, plant, pose, *, delay_samples: int = 0, veloc
         raise ValueError(f"the controller has {controller.num.shape[0]} joints but the plant has {n}")
     Dm = plant.D(q)
     B = np.diag(plant.motors.reflected_damping)
-    G = None
-    if include_gravity:
-        h = 1e-6
-        G = np.column_stack([(plant.arm.gravity(q + h * e) - plant.arm.gravity(q - h * e)) / (2 * h)
-                             for e in np.eye(n)])
-    if plant.motors.has_inductance:   # the armature currents are states of the loop
+    if plant.motors.has_inductance:   # the armature currents are states of the loop (it linearizes on its own)
         Acl, _ = drive_loop_matrix_inductance(controller, plant, q, delay_samples=delay_samples, velocity=velocity,
                                               include_gravity=include_gravity)
     else:
+        G = _gravity_stiffness(plant, q) if include_gravity else None
         Acl = drive_loop_matrix(controller, Dm, B, G, delay_samples, velocity)
     poles = np.linalg.eigvals(Acl)
     k = int(np.argmax(np.abs(poles)))
@@ -378,15 +374,11 @@ def drive_loop_matrix_inductance(controller, plant, pose, *, delay_samples: int 
     m = plant.motors
     Ts = float(controller.Ts)
     Dm = plant.D(q)
-    G = np.zeros((n, n))
-    if include_gravity:
-        h = 1e-6
-        G = np.column_stack([(plant.arm.gravity(q + h * e) - plant.arm.gravity(q - h * e)) / (2 * h)
-                             for e in np.eye(n)])
+    G = _gravity_stiffness(plant, q) if include_gravity else np.zeros((n, n))
     # the law's voltage as a function of the held inputs w = (v, qd_k, q_k): V = Vw @ w
     ginv = np.diag(1.0 / m.voltage_gain)
     Vw = np.hstack([ginv @ Dm, ginv @ np.diag(m.reflected_damping), ginv @ G])
-    A, Bv, nL = _plant_voltage_model(plant, q, include_gravity)
+    A, Bv, nL = _plant_voltage_model(plant, q, include_gravity, G=G)
     Np = A.shape[0]
     E = Bv @ Vw
     big = np.zeros((Np + 3 * n, Np + 3 * n))
@@ -406,21 +398,26 @@ def spectral_radius_inductance(controller, plant, pose, *, delay_samples: int = 
     return float(np.max(np.abs(np.linalg.eigvals(Acl))))
 
 
-def _plant_voltage_model(plant, pose, include_gravity: bool = True):
+def _gravity_stiffness(plant, q) -> np.ndarray:
+    """``dg/dq`` at ``q`` (n, n), N m/rad, by central differences with a step of 1e-6 rad."""
+    h = 1e-6
+    return np.column_stack([(plant.arm.gravity(q + h * e) - plant.arm.gravity(q - h * e)) / (2 * h)
+                            for e in np.eye(plant.n)])
+
+
+def _plant_voltage_model(plant, pose, include_gravity: bool = True, G=None):
     """Continuous linearization at rest at ``pose`` with the voltage as input.
 
     Returns ``(A, Bv, nL)``: ``dx/dt = A x + Bv dV`` for ``x = (dq, dqd, di_L)`` (the currents
-    of the joints with ``L > 0``), about the equilibrium that holds the pose.
+    of the joints with ``L > 0``), about the equilibrium that holds the pose. ``G``: the
+    gravity stiffness at the pose when the caller has it (:func:`_gravity_stiffness`).
     """
     n = plant.n
     q = as_vector("pose", pose, n)
     m = plant.motors
     Dinv = np.linalg.inv(plant.D(q))
-    G = np.zeros((n, n))
-    if include_gravity:
-        h = 1e-6
-        G = np.column_stack([(plant.arm.gravity(q + h * e) - plant.arm.gravity(q - h * e)) / (2 * h)
-                             for e in np.eye(n)])
+    if G is None:
+        G = _gravity_stiffness(plant, q) if include_gravity else np.zeros((n, n))
     kmr, kbr, bmr = m.km / m.r, m.kb / m.r, m.bm / m.r**2
     Lh, R = np.asarray(m.L, float), np.asarray(m.R, float)
     has = Lh > 0

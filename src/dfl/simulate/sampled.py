@@ -71,19 +71,24 @@ def current_report(result: SimulationResult, motors) -> dict:
         ``I_max_A`` (n,) or None, ``over_I_max_fraction`` (n,) in [0, 1] or None. ``I_max`` is
         reported, not enforced: the simulated drive has no current limit.
     """
-    n = result.q.shape[1]
     if "current_A" in result.metadata:
         cur, source = np.asarray(result.metadata["current_A"]), "state"
     else:
         cur = (result.V - (motors.kb / motors.r)[None, :] * result.qd) / motors.R[None, :]
         source = "algebraic"
-    peak = np.abs(cur).max(axis=0) if cur.shape[0] else np.zeros(n)
-    over = None
-    if motors.I_max is not None:
-        over = (np.mean(np.abs(cur) > motors.I_max[None, :], axis=0) if cur.shape[0] else np.zeros(n)).tolist()
-    return {"current_source": source, "peak_current_A": peak.tolist(),
-            "I_max_A": None if motors.I_max is None else np.asarray(motors.I_max).tolist(),
-            "over_I_max_fraction": over}
+    return {"current_source": source, "I_max_A": None, "over_I_max_fraction": None,
+            **_current_figures(cur, motors.I_max, result.q.shape[1])}
+
+
+def _current_figures(cur, I_max, n: int) -> dict:
+    """``peak_current_A`` of the currents ``cur`` (k, n), A, and with ``I_max`` (n,) set, ``I_max_A`` and
+    ``over_I_max_fraction`` (the share of the k points beyond it); zeros for k = 0."""
+    out = {"peak_current_A": (np.abs(cur).max(axis=0) if cur.shape[0] else np.zeros(n)).tolist()}
+    if I_max is not None:
+        out["I_max_A"] = np.asarray(I_max).tolist()
+        out["over_I_max_fraction"] = (np.mean(np.abs(cur) > I_max[None, :], axis=0) if cur.shape[0]
+                                      else np.zeros(n)).tolist()
+    return out
 
 
 def simulate_sampled(plant: Plant, law, trajectory: Trajectory, duration: float, *, x0=None, i0=None,
@@ -332,11 +337,7 @@ def _result(plant, trajectory, meta, method, Ts, d, t_samples, S_arr, Sats, Tout
     ks = slice(0, k_done)
     md = dict(meta)
     md["current_A"] = cur.copy()
-    md["peak_current_A"] = (np.abs(cur).max(axis=0) if o_done else np.zeros(n)).tolist()
-    if m.I_max is not None:
-        md["I_max_A"] = np.asarray(m.I_max).tolist()
-        md["over_I_max_fraction"] = (np.mean(np.abs(cur) > m.I_max[None, :], axis=0) if o_done
-                                     else np.zeros(n)).tolist()
+    md.update(_current_figures(cur, m.I_max, n))
     return SimulationResult(
         t=tt, q=q, qd=qd, qdd=QDD[:o_done], q_d=q_d, qd_d=qd_d, qdd_d=qdd_d, error=q_d - q, V=Vout[:o_done],
         u=Vout[:o_done] * m.voltage_gain[None, :], tau_l=tau_l, saturated=SatOut[:o_done], kind="digital",
@@ -482,11 +483,7 @@ def simulate_continuous_electric(plant: Plant, gains, trajectory: Trajectory, t_
             - (m.bm / m.r**2)[None, :] * qd - fric
         mdk = dict(md)
         mdk["current_A"] = cur.copy()
-        mdk["peak_current_A"] = (np.abs(cur).max(axis=0) if kk else np.zeros(n)).tolist()
-        if m.I_max is not None:
-            mdk["I_max_A"] = np.asarray(m.I_max).tolist()
-            mdk["over_I_max_fraction"] = (np.mean(np.abs(cur) > m.I_max[None, :], axis=0) if kk
-                                          else np.zeros(n)).tolist()
+        mdk.update(_current_figures(cur, m.I_max, n))
         return SimulationResult(t=tt, q=q, qd=qd, qdd=QDD[:kk], q_d=q_d, qd_d=qd_d, qdd_d=qdd_d, error=q_d - q,
                                 V=Vo[:kk], u=Vo[:kk] * m.voltage_gain[None, :], tau_l=tau_l,
                                 saturated=np.abs(Vco[:kk]) > Vmax[None, :], kind="continuous", metadata=mdk)
