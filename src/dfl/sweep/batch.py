@@ -29,6 +29,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..models.compiled import _frozen
 from ..simulate import kernels as _k
 from ..simulate.bundles import (
     ControllerState,
@@ -211,11 +212,6 @@ def digital_batch(base: PlantBundle, plants: BatchPlants, loop: DigitalLoop, sta
         it = t._replace(counters=out.counters[b], failure=out.failure[b], failure_time=out.failure_time[b])
         out.status[b] = _k.digital_run(0, loop.n_samples, loop, work.ctrl, Dynamics(P, work.V, work.scratch), it,
                                        work.IF, rec, o._replace(x=out.x[b]))
-
-
-def _read_only(array: np.ndarray) -> np.ndarray:
-    array.flags.writeable = False
-    return array
 
 
 # --------------------------------------------------------------------------- configurations
@@ -416,9 +412,10 @@ def _run_group(ctx: SweepContext, cfg: _Config, items: list, rows: dict) -> None
     finfo = np.zeros((B, 1))
     stats = np.zeros((B, 3), dtype=np.int64)
     loop = a["loop"]
-    # the inertial parameters read-only, as plant_bundle gives them (one specialization of digital_run)
-    plants = BatchPlants(_read_only(np.array(P["mass"])), _read_only(np.array(P["com"])),
-                         _read_only(np.array(P["Ic"])), np.array(P["Jr"]), np.array(P["Dm"]), np.array(P["gain"]))
+    # the inertial parameters read-only by the rule that makes plant_bundle's (dfl.models.compiled),
+    # so that the call has its types: one specialization of digital_run
+    plants = BatchPlants(_frozen(np.array(P["mass"])), _frozen(np.array(P["com"])),
+                         _frozen(np.array(P["Ic"])), np.array(P["Jr"]), np.array(P["Dm"]), np.array(P["gain"]))
     work = batch_work(K, n, loop.num.shape[1], loop.delay, plan.rtol, plan.atol, DEFAULT_Q_BOUND, DEFAULT_QD_BOUND)
     digital_batch(a["base"], plants, loop, a["start"], work,
                   BatchOutput(Es, Vas, Sats, Xout, status, info, finfo, stats))
