@@ -523,7 +523,7 @@ def _continuous_error_causes(study, summary) -> str:
         causes.append(f"the motor voltage is at its limit on {sat:.1%} of the run's output points (worst joint)")
     if study.simulation_options().has_mismatch:
         causes.append("the simulated plant differs from the controller's model (this study's mismatch)")
-    if study.plant().motors.has_inductance:
+    if study.motors().has_inductance:
         causes.append("the simulated motors have armature inductance, the controller's model has none")
     if not causes:
         return ("the run has no saturation, no model mismatch and no armature inductance, yet feedback "
