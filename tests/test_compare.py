@@ -125,13 +125,15 @@ def test_cli_json_and_report(tmp_path, capsys):
     assert "pid vs" not in capsys.readouterr().out
 
 
-def _job_result(c, T, err, sat):
+def _job_result(c, T, err, sat, verdict=None):
     """A synthetic JobResult of controller c at move time T: peak speed 1/T rad/s, max error err on both
-    joints, saturated fraction sat (verdict saturating if > 0, else bounded)."""
+    joints, saturated fraction sat (verdict: ``verdict``, by default saturating if sat > 0, else bounded)."""
     from dfl.compare.engine import JobResult
 
+    if verdict is None:
+        verdict = "bounded" if not sat else "saturating"
     return JobResult(c, T, T + 1, np.full(2, 1.0 / T), np.full(2, err), np.full(2, err), np.full(2, 10.0),
-                     np.full(2, sat), None, "bounded" if not sat else "saturating", "", None)
+                     np.full(2, sat), None, verdict, "", None)
 
 
 def test_findings_on_synthetic_runs():
@@ -242,3 +244,67 @@ def test_the_growth_sentence_quotes_the_speeds_each_exponent_was_fitted_over():
     s = f["sentences"][0]
     assert "pid grows as speed^3.00 (fitted over 2 runs, 0.5 to 1 rad/s peak joint speed)" in s, s
     assert "fl_backward as speed^2.00 (fitted over 3 runs, 0.5 to 2 rad/s peak joint speed)" in s, s
+
+
+def test_findings_name_the_move_times_where_one_controller_fails_and_the_other_holds():
+    """A FL run that diverges or saturates where the PID does not saturate was dropped from the sentence
+    without a word (the PID holds the motion there); a diverged PID run was quoted as a ratio only."""
+    jr = _job_result
+    f = findings([jr("pid", 2.0, 0.01, 0), jr("pid", 1.0, 0.04, 0), jr("pid", 0.5, 0.16, 0),
+                  jr("fl_backward", 2.0, 0.001, 0), jr("fl_backward", 1.0, 0.004, 0),
+                  jr("fl_backward", 0.5, 5.0, 0, verdict="diverged")])
+    assert f["sentences"][1] == ("pid vs fl_backward: at 0.5 s fl_backward is diverged while pid is bounded "
+                                 "(max error 0.16 rad): there the PID holds the motion and feedback "
+                                 "linearization does not.")
+    # FL saturating alone (the PID does not): the same statement, not silence
+    f = findings([jr("pid", 2.0, 0.01, 0), jr("pid", 1.0, 0.04, 0), jr("fl_backward", 2.0, 0.001, 0),
+                  jr("fl_backward", 1.0, 0.004, 0.1)])
+    assert f["sentences"][1] == ("pid vs fl_backward: at 1 s fl_backward is saturating while pid is bounded "
+                                 "(max error 0.04 rad): there the PID holds the motion and feedback "
+                                 "linearization does not.")
+    # the PID diverging where FL holds: said with its verdict
+    f = findings([jr("pid", 2.0, 0.01, 0), jr("pid", 1.0, 0.04, 0), jr("pid", 0.5, 50.0, 0, verdict="diverged"),
+                  jr("fl_backward", 2.0, 0.001, 0), jr("fl_backward", 1.0, 0.004, 0), jr("fl_backward", 0.5, 0.016, 0)])
+    assert f["sentences"][1] == ("pid vs fl_backward: at 0.5 s pid is diverged while fl_backward is bounded "
+                                 "(max error 0.016 rad): there feedback linearization holds the motion and the "
+                                 "PID does not.")
+
+
+def test_a_controller_that_only_fails_where_every_family_saturates_is_not_blamed():
+    """Every run saturating (verdict saturating): the report said 'fl_backward does not work on this plant at
+    any move time ... it is no baseline', blaming the law for the voltage limit; only the saturation
+    sentences are true there."""
+    jr = _job_result
+    f = findings([jr("pid", 2.0, 0.1, 0.2), jr("pid", 1.0, 0.3, 0.4), jr("fl_backward", 2.0, 0.05, 0.1),
+                  jr("fl_backward", 1.0, 0.2, 0.3)])
+    assert f["both_saturate_s"] == [2.0, 1.0]
+    assert len(f["sentences"]) == 2 and all(s.startswith("At a move time of") for s in f["sentences"])
+    assert "no controller tracks it" in f["sentences"][0]
+    # a FL law that fails where the PID does not saturate is still named as no baseline
+    f = findings([jr("pid", 2.0, 0.01, 0), jr("fl_tustin", 2.0, 0.001, 0, verdict="growing")])
+    assert f["sentences"] == ["fl_tustin does not work on this plant at any move time (verdicts: growing): it is "
+                              "no baseline for the PID."]
+
+
+def test_the_saturation_sentence_does_not_say_no_controller_tracks_when_one_does():
+    """Both families saturate at 0.85 s but a run there still converges (the PUMA 560's fl_backward at
+    0.847 s: 10 % of the samples at the limit, converged, 7.5 mrad): 'no controller tracks it' was false."""
+    jr = _job_result
+    f = findings([jr("pid", 2.0, 0.01, 0), jr("pid", 0.85, 0.08, 0.15, verdict="bounded"),
+                  jr("fl_backward", 2.0, 0.001, 0), jr("fl_backward", 0.85, 0.0075, 0.1, verdict="converged")])
+    s = f["sentences"][-1]
+    assert f["both_saturate_s"] == [0.85]
+    assert "no controller tracks it" not in s and "declares no winner" in s, s
+    assert s.endswith("pid still ends bounded (max error 0.08 rad), fl_backward converged (max error 0.0075 rad)."), s
+
+
+def test_equal_growth_exponents_are_not_said_to_differ():
+    """Exponents equal to the two decimals printed ('speed^2.00 ... speed^2.00') were said to grow faster
+    or not by the round-off of the fit."""
+    jr = _job_result
+    for fast in (0.16, 0.16 * (1 + 1e-12)):
+        f = findings([jr("pid", 2.0, 0.01, 0), jr("pid", 1.0, 0.04, 0), jr("pid", 0.5, fast, 0),
+                      jr("fl_backward", 2.0, 0.001, 0), jr("fl_backward", 1.0, 0.004, 0),
+                      jr("fl_backward", 0.5, 0.016, 0)])
+        s = f["sentences"][0]
+        assert "the PID's error grows at the same rate as feedback linearization's (to the two decimals shown)" in s, s

@@ -48,9 +48,22 @@ def _saturates(r: JobResult) -> bool:
     return bool(np.max(r.saturated_fraction) > 0.0)
 
 
+def _holds(r: JobResult) -> bool:
+    """The run holds the motion: its verdict is converged or bounded (not saturating, growing or diverged)."""
+    return r.verdict in ("converged", "bounded")
+
+
 def _fit_runs(rs: list[JobResult]) -> list[JobResult]:
     """The runs a growth exponent is fitted over: no saturation, verdict converged or bounded, an error > 0."""
-    return [r for r in rs if not _saturates(r) and r.verdict in ("converged", "bounded") and _worst(r) > 0]
+    return [r for r in rs if not _saturates(r) and _holds(r) and _worst(r) > 0]
+
+
+def _one_fails(failed: JobResult, held: JobResult, fl_fails: bool) -> str:
+    """The clause for a move time at which ``failed`` does not hold the motion and ``held`` does."""
+    who = ("the PID holds the motion and feedback linearization does not" if fl_fails
+           else "feedback linearization holds the motion and the PID does not")
+    return (f"at {failed.move_time_s:g} s {failed.controller} is {failed.verdict} while {held.controller} is "
+            f"{held.verdict} (max error {_worst(held):.3g} rad): there {who}")
 
 
 def _fit_span(rs: list[JobResult]) -> str:
@@ -77,7 +90,10 @@ def findings(results: list[JobResult]) -> dict:
         ``growth_exponent`` per controller (max error ~ peak speed^a, fitted over its
         non-saturating runs), ``both_saturate_s`` (move times at which some PID and some FL
         run both saturate), ``comparisons`` (per PID x FL pair and move time: the error ratio),
-        ``sentences`` (the report's statements).
+        ``sentences`` (the report's statements: per pair the growth rates and error ratios, the move
+        times at which one of the pair holds the motion (verdict converged or bounded) and the other
+        does not; per move time at which both families saturate, that no winner is declared there and
+        which runs, if any, still hold the motion).
     """
     by: dict[str, list[JobResult]] = {}
     for r in results:
@@ -96,29 +112,39 @@ def findings(results: list[JobResult]) -> dict:
     for p in pids:
         for f in fls:
             rows = []
-            for rp, rf in zip(by[p], by[f], strict=True):
+            pairs = list(zip(by[p], by[f], strict=True))
+            for rp, rf in pairs:
                 both = _saturates(rp) and _saturates(rf)
-                ok_f = rf.verdict in ("converged", "bounded")
+                ok_f = _holds(rf)
                 ratio = _worst(rp) / _worst(rf) if _worst(rf) > 0 else math.inf
                 rows.append({"move_time_s": rp.move_time_s, "peak_speed_rad_s": _speed(rp), "pid_error_rad": _worst(rp),
                              "fl_error_rad": _worst(rf), "ratio": ratio, "both_saturate": both, "fl_works": ok_f})
             comparisons.append({"pid": p, "fl": f, "rows": rows})
             usable = [row for row in rows if not row["both_saturate"] and row["fl_works"]]
+            # a FL run that fails where the PID does not saturate too: the law's failure, not the drive's
+            fl_fails = [pair for pair, row in zip(pairs, rows, strict=True)
+                        if not row["fl_works"] and not row["both_saturate"]]
             if not any(row["fl_works"] for row in rows):
-                s = (f"{f} does not work on this plant at any move time (verdicts: "
-                     f"{', '.join(sorted({r.verdict for r in by[f]}))}): it is no baseline for the PID.")
-                if s not in sentences:
-                    sentences.append(s)
+                if fl_fails:   # otherwise it fails only where both saturate: the saturation sentences say so
+                    s = (f"{f} does not work on this plant at any move time (verdicts: "
+                         f"{', '.join(sorted({r.verdict for r in by[f]}))}): it is no baseline for the PID.")
+                    if s not in sentences:
+                        sentences.append(s)
                 continue
             if len(usable) >= 1:
                 lo, hi = usable[0], usable[-1]
                 gp, gf = growth[p], growth[f]
                 if math.isfinite(gp) and math.isfinite(gf):
-                    faster = "grows faster than" if gp > gf else "does not grow faster than"
+                    if f"{gp:.2f}" == f"{gf:.2f}":
+                        faster = "grows at the same rate as"
+                        shown = " (to the two decimals shown)"
+                    else:
+                        faster = "grows faster than" if gp > gf else "does not grow faster than"
+                        shown = ""
                     sentences.append(
                         f"{p} vs {f}: the max error of {p} grows as speed^{gp:.2f} ({_fit_span(by[p])}), "
                         f"that of {f} as speed^{gf:.2f} ({_fit_span(by[f])}): the "
-                        f"PID's error {faster} feedback linearization's. {p}'s error is "
+                        f"PID's error {faster} feedback linearization's{shown}. {p}'s error is "
                         f"{lo['ratio']:.3g}x {f}'s at {lo['move_time_s']:g} s and {hi['ratio']:.3g}x at "
                         f"{hi['move_time_s']:g} s ({hi['pid_error_rad']:.3g} vs {hi['fl_error_rad']:.3g} rad).")
                 else:
@@ -126,11 +152,26 @@ def findings(results: list[JobResult]) -> dict:
                                      f"(no growth rate: its fit needs two runs that neither saturate nor grow or "
                                      f"diverge; {p} has {len(_fit_runs(by[p]))}, {f} {len(_fit_runs(by[f]))}, of "
                                      f"{len(times)} move time{'s' if len(times) != 1 else ''}).")
+            # where one of the pair holds the motion and the other does not (a saturating PID run is in the
+            # ratios above; a growing or diverged one, and every failing FL run, is said here)
+            clauses = [_one_fails(rf, rp, True) for rp, rf in fl_fails if _holds(rp)]
+            clauses += [_one_fails(rp, rf, False) for rp, rf in pairs
+                        if rp.verdict in ("growing", "diverged") and _holds(rf)
+                        and not (_saturates(rp) and _saturates(rf))]
+            if clauses:
+                sentences.append(f"{p} vs {f}: " + "; ".join(clauses) + ".")
     for T in sat_at:
         names = [c for c in by for r in by[c] if r.move_time_s == T and _saturates(r)]
-        sentences.append(f"At a move time of {T:g} s both a PID and a feedback-linearizing controller hit the voltage "
-                         f"limit ({', '.join(names)} saturate): the motors cannot deliver this motion, no controller "
-                         f"tracks it, and the comparison declares no winner there.")
+        held = [r for c in by for r in by[c] if r.move_time_s == T and _holds(r)]
+        head = (f"At a move time of {T:g} s both a PID and a feedback-linearizing controller hit the voltage "
+                f"limit ({', '.join(names)} saturate): ")
+        if not held:
+            sentences.append(head + "the motors cannot deliver this motion, no controller tracks it, and the "
+                                    "comparison declares no winner there.")
+        else:   # at the limit, yet some runs still hold the motion: say which, and how well
+            sentences.append(head + "the drive is at its limit and the comparison declares no winner there; "
+                             + ", ".join(f"{r.controller} {'still ends ' if k == 0 else ''}{r.verdict} (max error "
+                                         f"{_worst(r):.3g} rad)" for k, r in enumerate(held)) + ".")
     if not pids or not fls:
         sentences.append("Only one family of controllers was run: nothing to compare.")
     return {"growth_exponent": growth, "both_saturate_s": sat_at, "comparisons": comparisons, "sentences": sentences}
