@@ -75,3 +75,22 @@ def test_the_repository_ships_what_it_cites():
 def test_ci_copies_the_checkout_and_checks_references():
     ci = (ROOT / ".ci" / "run").read_text()
     assert "mktemp -d" in ci and 'cd "$work"' in ci and "git grep" in ci and "shared" + "/docs" in ci
+
+
+def test_the_parameter_dossier_gives_the_assumed_inductance_the_reports_use():
+    """Issue 12: the PUMA 560's inductance is in the parameter dossier with its provenance, and its
+    per-joint values are the ones dfl applies (L = R * ASSUMED_TIME_CONSTANT_S with the built-in R)."""
+    import re
+
+    import numpy as np
+
+    import dfl
+    from dfl.report.inductance import ASSUMED_TIME_CONSTANT_S
+
+    text = (ROOT / "docs" / "puma560-parameters.md").read_text()
+    row = re.search(r"^\| L \(mH\), \*\*assumed\*\* \|(.*)\|$", text, re.M)
+    assert row is not None, "no row of assumed inductances in docs/puma560-parameters.md"
+    L_doc = np.array([float(x) for x in row.group(1).split("|")]) * 1e-3
+    R = dfl.puma560().motors.R
+    assert np.abs(L_doc - R * ASSUMED_TIME_CONSTANT_S).max() < 1e-12
+    assert "puma560-inductance.md" in text and "Source: none" in text
