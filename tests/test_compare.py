@@ -308,3 +308,27 @@ def test_equal_growth_exponents_are_not_said_to_differ():
                       jr("fl_backward", 0.5, 0.016, 0)])
         s = f["sentences"][0]
         assert "the PID's error grows at the same rate as feedback linearization's (to the two decimals shown)" in s, s
+
+
+def test_simulation_saturate_false_switches_the_pid_anti_windup_off_too():
+    """With simulation.saturate = false the amplifier never saturates, so the PID's integral is never held;
+    the compare job held it whenever |V| > V_max (its law kept V_max: 80.848 instead of 80.871 mrad)."""
+    from dfl.control.pid import DigitalPIDLaw, pid_gains_from_model
+    from dfl.simulate.sampled import simulate_sampled
+
+    s = parse_study(builtin_study_path("puma560").read_text().replace("saturate = true\n", "saturate = false\n", 1))
+    assert not s.simulation_options().saturate
+    T = 0.8469                                          # |V| reaches 42 V > V_max = 40 V
+    r = run_job(make_jobs(s, check_compare_inputs(s, ["pid"], [T]))[0])
+    plant, model = s.simulation_plants(s.simulation_options())
+    traj = scaled_trajectory(s, T)
+    q_nom = np.full(6, 0.35)
+    g = pid_gains_from_model(model, s.gains(), q_nom)
+    errs = {}
+    for clamp in (False, True):
+        law = DigitalPIDLaw(gains=g, Ts=s.sampling_period(), model=model, nominal_pose=q_nom,
+                            V_max=model.motors.V_max if clamp else None, V_max_flag=model.motors.V_max)
+        errs[clamp] = simulate_sampled(plant, law, traj, r.duration_s, saturate=False).summary().max_abs_error_rad
+    assert r.peak_voltage_V.max() > 41.0 and r.saturated_fraction.max() > 0.1     # flagged, not clipped
+    assert np.abs(errs[True] - errs[False]).max() > 1e-5                          # the clamp matters here
+    assert r.max_error_rad == pytest.approx(errs[False], rel=1e-12, abs=0)

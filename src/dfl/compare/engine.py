@@ -216,9 +216,11 @@ def _pid_law(name, model, gains, q_nom, Ts, opts, qres):
 
     g = pid_gains_from_model(model, gains, q_nom)
     ff = {"pid": (False, False, False), "pid_gravity": (True, False, False), "pid_ff": (True, True, True)}[name]
-    law = DigitalPIDLaw(gains=g, Ts=Ts, model=model, V_max=np.asarray(model.motors.V_max), gravity_ff=ff[0],
-                        velocity_ff=ff[1], acceleration_ff=ff[2], nominal_pose=q_nom, quantization=qres,
-                        velocity=opts.velocity)
+    V_max = np.asarray(model.motors.V_max)
+    # the anti-windup clamps while the amplifier saturates: with simulation.saturate = false it never does
+    law = DigitalPIDLaw(gains=g, Ts=Ts, model=model, V_max=V_max if opts.saturate else None, V_max_flag=V_max,
+                        gravity_ff=ff[0], velocity_ff=ff[1], acceleration_ff=ff[2], nominal_pose=q_nom,
+                        quantization=qres, velocity=opts.velocity)
     return law, g
 
 
