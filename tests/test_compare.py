@@ -332,3 +332,20 @@ def test_simulation_saturate_false_switches_the_pid_anti_windup_off_too():
     assert r.peak_voltage_V.max() > 41.0 and r.saturated_fraction.max() > 0.1     # flagged, not clipped
     assert np.abs(errs[True] - errs[False]).max() > 1e-5                          # the clamp matters here
     assert r.max_error_rad == pytest.approx(errs[False], rel=1e-12, abs=0)
+
+
+def test_compensate_inductance_with_only_the_continuous_law_is_refused(tmp_path, capsys):
+    """--compensate-inductance acts on the held commands of the digital controllers; with fl_continuous
+    alone it was accepted and changed nothing (the run was the uncompensated one)."""
+    text = builtin_study_path("puma560").read_text().replace(
+        "\nL = 0.0\n", "\nL = [2.1e-3, 2.1e-3, 2.1e-3, 4.0e-3, 4.0e-3, 4.0e-3]\n", 1)
+    study = tmp_path / "l.toml"
+    study.write_text(text)
+    out = tmp_path / "out"
+    assert main(["compare", str(study), "--controllers", "fl_continuous", "--move-times", "2",
+                 "--compensate-inductance", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "--compensate-inductance" in err and "fl_continuous" in err
+    assert not out.exists()
+    s = parse_study(text)
+    assert check_compare_inputs(s, ["pid", "fl_continuous"], [2.0], compensate_inductance=True).compensate_inductance

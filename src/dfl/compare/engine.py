@@ -363,6 +363,9 @@ def check_compare_inputs(study, controllers=None, move_times=None, *, compensate
     if compensate_inductance and not plant.motors.has_inductance:
         raise ValueError("--compensate-inductance needs motors.L > 0 in the study (with L = 0 there is nothing "
                          "to compensate)")
+    if compensate_inductance and all(c == "fl_continuous" for c in ctrls):
+        raise ValueError("--compensate-inductance: the correction acts on the digital controllers' held commands; "
+                         f"{controllers_name} lists only fl_continuous, which it would leave unchanged")
     lim = velocity_limits(plant.motors)
     times = default_move_times(study) if move_times is None else list(move_times)
     if not times:

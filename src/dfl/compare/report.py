@@ -243,7 +243,8 @@ def report_markdown(study, spec: CompareSpec, results: list[JobResult]) -> str:
     if motors.has_inductance:
         lines += [f"Armature inductance L = {_joints(motors.L * 1e3)} mH (L/R = "
                   f"{_joints(motors.L / motors.R * 1e3)} ms): the simulated plant carries the currents; "
-                  f"the controllers assume L = 0" + (" except for the first-order compensation."
+                  f"the controllers assume L = 0" + (" except for the first-order compensation of the digital "
+                                                    "controllers (fl_continuous has none)."
                                                     if spec.compensate_inductance else "."), ""]
     lines += ["## Findings", ""] + [f"- {s}" for s in f["sentences"]] + ["", "## Runs", "", format_table(results), "",
               "Verdicts: `dfl.simulate.verdict.classify_run`, for the digital controllers also with the "
