@@ -5,7 +5,7 @@ Each (controller x move time) is an independent :class:`CompareJob`: plain, pick
 run by :func:`run_job` into a :class:`JobResult` (plain data too). :func:`run_compare`
 maps :func:`run_job` over the grid with any ``map``-like callable (the built-in ``map`` by
 default), so the grid can move onto a parallel sweep engine (each job is one grid point)
-without change.
+without change; it does not run on ``dfl.sweep`` (see ``docs/compare.md``).
 
 Controllers (:data:`CONTROLLERS`)
 ---------------------------------
