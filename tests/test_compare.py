@@ -349,3 +349,26 @@ def test_compensate_inductance_with_only_the_continuous_law_is_refused(tmp_path,
     assert not out.exists()
     s = parse_study(text)
     assert check_compare_inputs(s, ["pid", "fl_continuous"], [2.0], compensate_inductance=True).compensate_inductance
+
+
+@pytest.mark.parametrize("times", [(1.0, 0.9), (2.0, 1.613, 1.301, 1.05, 0.8469)])
+def test_error_vs_speed_figure_labels_each_runs_speed_legibly(times):
+    """The x axis (log) showed one label, '10^0', for the default move times (0.66-1.55 rad/s) and
+    overlapping labels at every minor tick for 1.31-1.46 rad/s; each run's speed is now a tick label,
+    none overlapping."""
+    from dfl.compare.report import _fig_error_vs_speed
+
+    res = [_job_result(c, T, 0.01 / T**2, 0) for c in ("pid", "fl_backward") for T in times]
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = _fig_error_vs_speed(res)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    ax = fig.axes[0]
+    renderer = canvas.get_renderer()
+    labels = [t for t in ax.get_xticklabels(minor=False) + ax.get_xticklabels(minor=True)
+              if t.get_visible() and t.get_text() and ax.get_xlim()[0] <= t.get_position()[0] <= ax.get_xlim()[1]]
+    shown = sorted((t.get_position()[0], t.get_text()) for t in labels)
+    assert [txt for _, txt in shown] == [f"{1.0 / T:.3g}" for T in sorted(times, reverse=True)], shown
+    boxes = sorted((t.get_window_extent(renderer) for t in labels), key=lambda b: b.x0)
+    assert all(a.x1 <= b.x0 for a, b in zip(boxes, boxes[1:]))

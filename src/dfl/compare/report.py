@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter
 
 from .._io import atomic_directory
 from .engine import CONTROLLERS, CompareSpec, JobResult
@@ -284,6 +285,11 @@ def _fig_error_vs_speed(results) -> Figure:
                 ax.plot(_speed(r), _worst(r), "x", color="k", markersize=9)
     ax.set_xscale("log")
     ax.set_yscale("log")
+    # the speeds of the runs as the x ticks: log-axis ticks label one decade (or every minor tick
+    # of a narrow span, overlapping) and no run's speed could be read
+    speeds = sorted({float(f"{_speed(r):.3g}") for r in results})
+    ax.set_xticks(speeds, [f"{v:.3g}" for v in speeds])
+    ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("peak desired joint speed (rad/s)")
     ax.set_ylabel("max |error| over joints (rad)")
     ax.set_title("Tracking error against speed (x: the run saturates)")
