@@ -372,3 +372,10 @@ def test_error_vs_speed_figure_labels_each_runs_speed_legibly(times):
     assert [txt for _, txt in shown] == [f"{1.0 / T:.3g}" for T in sorted(times, reverse=True)], shown
     boxes = sorted((t.get_window_extent(renderer) for t in labels), key=lambda b: b.x0)
     assert all(a.x1 <= b.x0 for a, b in zip(boxes, boxes[1:]))
+
+
+def test_printed_gains_give_the_nominal_pose_as_numbers(capsys):
+    """The gains' header printed the pose as a Python list with round-off ('[0.34999999999999964, ...]')."""
+    assert main(["compare", "--controllers", "pid", "--move-times", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "q_nom = 0.35, 0.35, 0.35, 0.35, 0.35, 0.35 rad):" in out, out

@@ -68,7 +68,8 @@ def _run_compare(args) -> int:
     pid = next((r for r in results if r.controller.startswith("pid")), None)
     if pid is not None:
         g = pid.gains
-        print(f"PID gains ({g['design']['rule']}; q_nom = {g['design']['q_nom_rad']} rad):")
+        q_nom = ", ".join(f"{v:.4g}" for v in g["design"]["q_nom_rad"])
+        print(f"PID gains ({g['design']['rule']}; q_nom = {q_nom} rad):")
         for key, unit in (("Kp_V_per_rad", "V/rad"), ("Ki_V_per_rad_s", "V/(rad*s)"), ("Kd_V_s_per_rad", "V*s/rad")):
             print(f"  {key.split('_')[0]} [{unit}] = " + ", ".join(f"{v:.4g}" for v in g[key]))
         print()
