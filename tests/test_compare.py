@@ -125,13 +125,15 @@ def test_cli_json_and_report(tmp_path, capsys):
     assert "pid vs" not in capsys.readouterr().out
 
 
-def _job_result(c, T, err, sat):
+def _job_result(c, T, err, sat, verdict=None):
     """A synthetic JobResult of controller c at move time T: peak speed 1/T rad/s, max error err on both
-    joints, saturated fraction sat (verdict saturating if > 0, else bounded)."""
+    joints, saturated fraction sat (verdict: ``verdict``, by default saturating if sat > 0, else bounded)."""
     from dfl.compare.engine import JobResult
 
+    if verdict is None:
+        verdict = "bounded" if not sat else "saturating"
     return JobResult(c, T, T + 1, np.full(2, 1.0 / T), np.full(2, err), np.full(2, err), np.full(2, 10.0),
-                     np.full(2, sat), None, "bounded" if not sat else "saturating", "", None)
+                     np.full(2, sat), None, verdict, "", None)
 
 
 def test_findings_on_synthetic_runs():
@@ -242,3 +244,138 @@ def test_the_growth_sentence_quotes_the_speeds_each_exponent_was_fitted_over():
     s = f["sentences"][0]
     assert "pid grows as speed^3.00 (fitted over 2 runs, 0.5 to 1 rad/s peak joint speed)" in s, s
     assert "fl_backward as speed^2.00 (fitted over 3 runs, 0.5 to 2 rad/s peak joint speed)" in s, s
+
+
+def test_findings_name_the_move_times_where_one_controller_fails_and_the_other_holds():
+    """A FL run that diverges or saturates where the PID does not saturate was dropped from the sentence
+    without a word (the PID holds the motion there); a diverged PID run was quoted as a ratio only."""
+    jr = _job_result
+    f = findings([jr("pid", 2.0, 0.01, 0), jr("pid", 1.0, 0.04, 0), jr("pid", 0.5, 0.16, 0),
+                  jr("fl_backward", 2.0, 0.001, 0), jr("fl_backward", 1.0, 0.004, 0),
+                  jr("fl_backward", 0.5, 5.0, 0, verdict="diverged")])
+    assert f["sentences"][1] == ("pid vs fl_backward: at 0.5 s fl_backward is diverged while pid is bounded "
+                                 "(max error 0.16 rad): there the PID holds the motion and feedback "
+                                 "linearization does not.")
+    # FL saturating alone (the PID does not): the same statement, not silence
+    f = findings([jr("pid", 2.0, 0.01, 0), jr("pid", 1.0, 0.04, 0), jr("fl_backward", 2.0, 0.001, 0),
+                  jr("fl_backward", 1.0, 0.004, 0.1)])
+    assert f["sentences"][1] == ("pid vs fl_backward: at 1 s fl_backward is saturating while pid is bounded "
+                                 "(max error 0.04 rad): there the PID holds the motion and feedback "
+                                 "linearization does not.")
+    # the PID diverging where FL holds: said with its verdict
+    f = findings([jr("pid", 2.0, 0.01, 0), jr("pid", 1.0, 0.04, 0), jr("pid", 0.5, 50.0, 0, verdict="diverged"),
+                  jr("fl_backward", 2.0, 0.001, 0), jr("fl_backward", 1.0, 0.004, 0), jr("fl_backward", 0.5, 0.016, 0)])
+    assert f["sentences"][1] == ("pid vs fl_backward: at 0.5 s pid is diverged while fl_backward is bounded "
+                                 "(max error 0.016 rad): there feedback linearization holds the motion and the "
+                                 "PID does not.")
+
+
+def test_a_controller_that_only_fails_where_every_family_saturates_is_not_blamed():
+    """Every run saturating (verdict saturating): the report said 'fl_backward does not work on this plant at
+    any move time ... it is no baseline', blaming the law for the voltage limit; only the saturation
+    sentences are true there."""
+    jr = _job_result
+    f = findings([jr("pid", 2.0, 0.1, 0.2), jr("pid", 1.0, 0.3, 0.4), jr("fl_backward", 2.0, 0.05, 0.1),
+                  jr("fl_backward", 1.0, 0.2, 0.3)])
+    assert f["both_saturate_s"] == [2.0, 1.0]
+    assert len(f["sentences"]) == 2 and all(s.startswith("At a move time of") for s in f["sentences"])
+    assert "no controller tracks it" in f["sentences"][0]
+    # a FL law that fails where the PID does not saturate is still named as no baseline
+    f = findings([jr("pid", 2.0, 0.01, 0), jr("fl_tustin", 2.0, 0.001, 0, verdict="growing")])
+    assert f["sentences"] == ["fl_tustin does not work on this plant at any move time (verdicts: growing): it is "
+                              "no baseline for the PID."]
+
+
+def test_the_saturation_sentence_does_not_say_no_controller_tracks_when_one_does():
+    """Both families saturate at 0.85 s but a run there still converges (the PUMA 560's fl_backward at
+    0.847 s: 10 % of the samples at the limit, converged, 7.5 mrad): 'no controller tracks it' was false."""
+    jr = _job_result
+    f = findings([jr("pid", 2.0, 0.01, 0), jr("pid", 0.85, 0.08, 0.15, verdict="bounded"),
+                  jr("fl_backward", 2.0, 0.001, 0), jr("fl_backward", 0.85, 0.0075, 0.1, verdict="converged")])
+    s = f["sentences"][-1]
+    assert f["both_saturate_s"] == [0.85]
+    assert "no controller tracks it" not in s and "declares no winner" in s, s
+    assert s.endswith("pid still ends bounded (max error 0.08 rad), fl_backward converged (max error 0.0075 rad)."), s
+
+
+def test_equal_growth_exponents_are_not_said_to_differ():
+    """Exponents equal to the two decimals printed ('speed^2.00 ... speed^2.00') were said to grow faster
+    or not by the round-off of the fit."""
+    jr = _job_result
+    for fast in (0.16, 0.16 * (1 + 1e-12)):
+        f = findings([jr("pid", 2.0, 0.01, 0), jr("pid", 1.0, 0.04, 0), jr("pid", 0.5, fast, 0),
+                      jr("fl_backward", 2.0, 0.001, 0), jr("fl_backward", 1.0, 0.004, 0),
+                      jr("fl_backward", 0.5, 0.016, 0)])
+        s = f["sentences"][0]
+        assert "the PID's error grows at the same rate as feedback linearization's (to the two decimals shown)" in s, s
+
+
+def test_simulation_saturate_false_switches_the_pid_anti_windup_off_too():
+    """With simulation.saturate = false the amplifier never saturates, so the PID's integral is never held;
+    the compare job held it whenever |V| > V_max (its law kept V_max: 80.848 instead of 80.871 mrad)."""
+    from dfl.control.pid import DigitalPIDLaw, pid_gains_from_model
+    from dfl.simulate.sampled import simulate_sampled
+
+    s = parse_study(builtin_study_path("puma560").read_text().replace("saturate = true\n", "saturate = false\n", 1))
+    assert not s.simulation_options().saturate
+    T = 0.8469                                          # |V| reaches 42 V > V_max = 40 V
+    r = run_job(make_jobs(s, check_compare_inputs(s, ["pid"], [T]))[0])
+    plant, model = s.simulation_plants(s.simulation_options())
+    traj = scaled_trajectory(s, T)
+    q_nom = np.full(6, 0.35)
+    g = pid_gains_from_model(model, s.gains(), q_nom)
+    errs = {}
+    for clamp in (False, True):
+        law = DigitalPIDLaw(gains=g, Ts=s.sampling_period(), model=model, nominal_pose=q_nom,
+                            V_max=model.motors.V_max if clamp else None, V_max_flag=model.motors.V_max)
+        errs[clamp] = simulate_sampled(plant, law, traj, r.duration_s, saturate=False).summary().max_abs_error_rad
+    assert r.peak_voltage_V.max() > 41.0 and r.saturated_fraction.max() > 0.1     # flagged, not clipped
+    assert np.abs(errs[True] - errs[False]).max() > 1e-5                          # the clamp matters here
+    assert r.max_error_rad == pytest.approx(errs[False], rel=1e-12, abs=0)
+
+
+def test_compensate_inductance_with_only_the_continuous_law_is_refused(tmp_path, capsys):
+    """--compensate-inductance acts on the held commands of the digital controllers; with fl_continuous
+    alone it was accepted and changed nothing (the run was the uncompensated one)."""
+    text = builtin_study_path("puma560").read_text().replace(
+        "\nL = 0.0\n", "\nL = [2.1e-3, 2.1e-3, 2.1e-3, 4.0e-3, 4.0e-3, 4.0e-3]\n", 1)
+    study = tmp_path / "l.toml"
+    study.write_text(text)
+    out = tmp_path / "out"
+    assert main(["compare", str(study), "--controllers", "fl_continuous", "--move-times", "2",
+                 "--compensate-inductance", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "--compensate-inductance" in err and "fl_continuous" in err
+    assert not out.exists()
+    s = parse_study(text)
+    assert check_compare_inputs(s, ["pid", "fl_continuous"], [2.0], compensate_inductance=True).compensate_inductance
+
+
+@pytest.mark.parametrize("times", [(1.0, 0.9), (2.0, 1.613, 1.301, 1.05, 0.8469)])
+def test_error_vs_speed_figure_labels_each_runs_speed_legibly(times):
+    """The x axis (log) showed one label, '10^0', for the default move times (0.66-1.55 rad/s) and
+    overlapping labels at every minor tick for 1.31-1.46 rad/s; each run's speed is now a tick label,
+    none overlapping."""
+    from dfl.compare.report import _fig_error_vs_speed
+
+    res = [_job_result(c, T, 0.01 / T**2, 0) for c in ("pid", "fl_backward") for T in times]
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = _fig_error_vs_speed(res)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    ax = fig.axes[0]
+    renderer = canvas.get_renderer()
+    labels = [t for t in ax.get_xticklabels(minor=False) + ax.get_xticklabels(minor=True)
+              if t.get_visible() and t.get_text() and ax.get_xlim()[0] <= t.get_position()[0] <= ax.get_xlim()[1]]
+    shown = sorted((t.get_position()[0], t.get_text()) for t in labels)
+    assert [txt for _, txt in shown] == [f"{1.0 / T:.3g}" for T in sorted(times, reverse=True)], shown
+    boxes = sorted((t.get_window_extent(renderer) for t in labels), key=lambda b: b.x0)
+    assert all(a.x1 <= b.x0 for a, b in zip(boxes, boxes[1:]))
+
+
+def test_printed_gains_give_the_nominal_pose_as_numbers(capsys):
+    """The gains' header printed the pose as a Python list with round-off ('[0.34999999999999964, ...]')."""
+    assert main(["compare", "--controllers", "pid", "--move-times", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "q_nom = 0.35, 0.35, 0.35, 0.35, 0.35, 0.35 rad):" in out, out

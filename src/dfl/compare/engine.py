@@ -5,7 +5,7 @@ Each (controller x move time) is an independent :class:`CompareJob`: plain, pick
 run by :func:`run_job` into a :class:`JobResult` (plain data too). :func:`run_compare`
 maps :func:`run_job` over the grid with any ``map``-like callable (the built-in ``map`` by
 default), so the grid can move onto a parallel sweep engine (each job is one grid point)
-without change.
+without change; it does not run on ``dfl.sweep`` (see ``docs/compare.md``).
 
 Controllers (:data:`CONTROLLERS`)
 ---------------------------------
@@ -216,9 +216,11 @@ def _pid_law(name, model, gains, q_nom, Ts, opts, qres):
 
     g = pid_gains_from_model(model, gains, q_nom)
     ff = {"pid": (False, False, False), "pid_gravity": (True, False, False), "pid_ff": (True, True, True)}[name]
-    law = DigitalPIDLaw(gains=g, Ts=Ts, model=model, V_max=np.asarray(model.motors.V_max), gravity_ff=ff[0],
-                        velocity_ff=ff[1], acceleration_ff=ff[2], nominal_pose=q_nom, quantization=qres,
-                        velocity=opts.velocity)
+    V_max = np.asarray(model.motors.V_max)
+    # the anti-windup clamps while the amplifier saturates: with simulation.saturate = false it never does
+    law = DigitalPIDLaw(gains=g, Ts=Ts, model=model, V_max=V_max if opts.saturate else None, V_max_flag=V_max,
+                        gravity_ff=ff[0], velocity_ff=ff[1], acceleration_ff=ff[2], nominal_pose=q_nom,
+                        quantization=qres, velocity=opts.velocity)
     return law, g
 
 
@@ -361,6 +363,9 @@ def check_compare_inputs(study, controllers=None, move_times=None, *, compensate
     if compensate_inductance and not plant.motors.has_inductance:
         raise ValueError("--compensate-inductance needs motors.L > 0 in the study (with L = 0 there is nothing "
                          "to compensate)")
+    if compensate_inductance and all(c == "fl_continuous" for c in ctrls):
+        raise ValueError("--compensate-inductance: the correction acts on the digital controllers' held commands; "
+                         f"{controllers_name} lists only fl_continuous, which it would leave unchanged")
     lim = velocity_limits(plant.motors)
     times = default_move_times(study) if move_times is None else list(move_times)
     if not times:
