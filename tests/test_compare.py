@@ -242,3 +242,27 @@ def test_the_growth_sentence_quotes_the_speeds_each_exponent_was_fitted_over():
     s = f["sentences"][0]
     assert "pid grows as speed^3.00 (fitted over 2 runs, 0.5 to 1 rad/s peak joint speed)" in s, s
     assert "fl_backward as speed^2.00 (fitted over 3 runs, 0.5 to 2 rad/s peak joint speed)" in s, s
+
+
+def test_fl_radius_under_model_error_is_that_of_the_law_with_the_nominal_model():
+    """With [simulation.mismatch] the FL job's spectral radius is the drive loop of the mismatched plant with the
+    law cancelling with the nominal model (it was the loop of a law that knows the mismatched plant)."""
+    from dfl.design.discretize import discretize_pd
+    from dfl.design.drive_loop import analyze_drive_loop
+
+    text = builtin_study_path("puma560").read_text().replace(
+        "[simulation.mismatch]\nmass_scale = 1.0\npayload_kg = 0.0\n",
+        "[simulation.mismatch]\nmass_scale = 1.3\npayload_kg = 2.0\n", 1)
+    s = parse_study(text)
+    assert s.simulation_options().payload_kg == 2.0
+    spec = check_compare_inputs(s, ["fl_tustin"], [2.0])
+    (job,) = make_jobs(s, spec)
+    r = run_job(job)
+    plant, model = s.simulation_plants()
+    assert plant is not model
+    ctrl = discretize_pd(s.gains(), s.sampling_period(), "tustin")
+    q_end = scaled_trajectory(s, 2.0).evaluate(np.array([2.0]))[0][0]
+    ours = analyze_drive_loop(ctrl, plant, q_end, controller_plant=model).max_pole_magnitude
+    knows = analyze_drive_loop(ctrl, plant, q_end).max_pole_magnitude
+    assert r.spectral_radius == pytest.approx(ours, rel=1e-12)
+    assert abs(ours - knows) > 1e-3

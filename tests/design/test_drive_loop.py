@@ -392,3 +392,88 @@ def test_a_plant_with_inductance_is_analysed_with_its_currents():
     assert analyze_drive_loop(c, plant_L, POSE).max_pole_magnitude == pytest.approx(0.9860, abs=5e-4)
     assert analyze_drive_loop(c, plant_L, POSE).stable
     assert analyze_drive_loop(c, PLANT, POSE).max_pole_magnitude == pytest.approx(1.0494, abs=5e-4)
+
+
+def _puma_with_gravity(gravity):
+    from dfl.models.builtin import _builtin_tables, arm_from_table
+
+    robot = dict(_builtin_tables("puma560")["robot"], gravity=list(gravity))
+    return dfl.Plant(arm_from_table(robot), PLANT.motors)
+
+
+def _mismatched_one_step_jacobian(plant, model, controller, pose, h=1e-7):
+    """As :func:`_one_step_jacobian`, the law cancelling with ``model`` and the loop run on ``plant``."""
+    from scipy.integrate import solve_ivp
+
+    n = plant.n
+    num, den = controller.num[0], controller.den[0]
+
+    def step(s):
+        q, qd, w_prev, e_prev = s[:n], s[n:2 * n], s[2 * n:3 * n], s[3 * n:]
+        e = pose - q
+        w = -den[1] * w_prev + num[0] * e + num[1] * e_prev
+        V = model.voltage_from_u(model.D(q) @ w + model.h(q, qd))
+        x = solve_ivp(lambda t, y: plant.state_derivative(y, V), (0, controller.Ts), s[:2 * n],
+                      method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1]
+        return np.concatenate([x, w, e])
+
+    s0 = np.concatenate([pose, np.zeros(3 * n)])
+    return np.column_stack([(step(s0 + h * e) - step(s0 - h * e)) / (2 * h) for e in np.eye(4 * n)])
+
+
+def _top_moduli(A, k=12):
+    return np.sort(np.abs(np.linalg.eigvals(A)))[-k:]
+
+
+def test_mismatched_model_equals_jacobian_of_the_mismatched_loop():
+    """A law whose model is not the plant (heavier links, a payload, other motor constants): the analysis
+    equals the finite-difference one-step map of that loop. Without gravity every pose at rest is an
+    equilibrium of the mismatched loop too, so the Jacobian is exactly the analysis's linearization."""
+    from dfl.simulate import mismatched_plant
+
+    model = _puma_with_gravity((0.0, 0.0, 0.0))
+    plant = mismatched_plant(model, mass_scale=1.3, payload_kg=2.0, payload_com=(0.0, 0.0, 0.1),
+                             motor_scale={"km": 0.85, "kb": 0.85, "R": 1.2, "Jm": 1.1, "bm": 1.5})
+    c = discretize_pd(lqr_gains(), 0.01)
+    ref = _top_moduli(_mismatched_one_step_jacobian(plant, model, c, POSE))
+    ours = analyze_drive_loop(c, plant, POSE, controller_plant=model)
+    # the same tolerance as test_linear_model_equals_jacobian_of_the_nonlinear_loop (central differences)
+    assert np.allclose(_top_moduli(np.diag(ours.poles)), ref, atol=2e-5)
+    assert ours.max_pole_magnitude == pytest.approx(ref[-1], abs=2e-5)
+    # and the mismatch matters at that tolerance: the analysis that assumes the law knows the plant is off
+    known = analyze_drive_loop(c, plant, POSE)
+    assert abs(known.max_pole_magnitude - ours.max_pole_magnitude) > 1e-2
+
+
+def test_mismatched_gravity_stiffness_is_the_plants_not_the_laws():
+    """A law without a gravity model on the arm with gravity, at a pose where gravity's torque is zero (so the
+    pose at rest is an equilibrium): the analysis equals the finite-difference map of that loop, whose
+    gravity stiffness the law does not cancel."""
+    import scipy.optimize
+
+    plant = _puma_with_gravity((0.0, 0.0, -9.81))
+    model = _puma_with_gravity((0.0, 0.0, 0.0))
+    # joints 2 to 5 put the arm where gravity's torques vanish (upright), joints 1 and 6 as POSE
+    sol = scipy.optimize.least_squares(lambda x: plant.arm.gravity(np.r_[0.7, x, 0.7]),
+                                       [-1.5, 1.5, 0.7, 0.7], xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    pose = np.r_[0.7, sol.x, 0.7]
+    assert np.abs(plant.arm.gravity(pose)).max() < 1e-10
+    c = discretize_pd(lqr_gains(), 0.01, method="backward")
+    ref = _top_moduli(_mismatched_one_step_jacobian(plant, model, c, pose))
+    ours = analyze_drive_loop(c, plant, pose, controller_plant=model)
+    assert np.allclose(_top_moduli(np.diag(ours.poles)), ref, atol=2e-5)
+    # the analysis of the law that cancels gravity's stiffness is off by far more than that tolerance
+    known = _top_moduli(np.diag(analyze_drive_loop(c, plant, pose).poles))
+    assert np.abs(known - ref).max() > 1e-4
+
+
+def test_controller_plant_that_is_the_plant_changes_nothing():
+    """controller_plant=plant (or an equal copy) is the perfect-knowledge analysis: the same poles."""
+    c = discretize_pd(lqr_gains(), 0.01)
+    a = np.sort_complex(analyze_drive_loop(c, PLANT, POSE).poles)
+    b = np.sort_complex(analyze_drive_loop(c, PLANT, POSE, controller_plant=PLANT).poles)
+    twin = dfl.puma560()
+    d = np.sort_complex(analyze_drive_loop(c, PLANT, POSE, controller_plant=twin).poles)
+    assert np.array_equal(a, b)
+    # the copy goes through the general (inductance-form) matrix: equal to round-off (4e-14 measured there)
+    assert np.abs(a - d).max() < 1e-12

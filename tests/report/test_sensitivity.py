@@ -100,8 +100,22 @@ def test_tustin_is_not_converged_in_the_nominal_row(table):
     assert d1.spectral_radius == pytest.approx(rho, rel=1e-12) and rho < 1
 
 
-def test_rows_with_model_error_are_judged_on_their_time_series(table):
-    for key in ("model_error", "motor_constants", "coulomb", "everything"):
+def test_rows_with_model_error_get_their_own_loops_radius(table):
+    """Model-error cells: the drive loop of their mismatched plant, the law cancelling with the nominal model;
+    the cells with Coulomb friction (no linearization at rest) are judged on their time series alone."""
+    perts = {p.key: p for p in default_perturbations(6)}
+    nominal = table.cell("nominal", "backward", 0).spectral_radius
+    for key in ("model_error", "motor_constants"):
+        opts = dataclasses.replace(STUDY.simulation_options(), method="backward", delay_samples=0,
+                                   **perts[key].changes)
+        plant, model = STUDY.simulation_plants(opts)
+        assert plant is not model
+        rho = analyze_drive_loop(discretize_pd(STUDY.gains(), 0.01, "backward"), plant, np.full(6, 0.7),
+                                 controller_plant=model).max_pole_magnitude
+        cell = table.cell(key, "backward", 0)
+        assert cell.spectral_radius == pytest.approx(rho, rel=1e-12)
+        assert cell.spectral_radius != pytest.approx(nominal, rel=1e-3)
+    for key in ("coulomb", "everything"):
         assert table.cell(key, "backward", 0).spectral_radius is None
     assert table.cell("encoder_sampled", "backward", 0).spectral_radius is not None
 

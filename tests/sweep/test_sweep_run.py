@@ -41,8 +41,14 @@ def test_rows_equal_the_api_runs(small_study, reference):
             assert row[name] == pytest.approx(per_joint.max(), rel=1e-12, abs=1e-15)
             assert [row[f"{name}[{j}]"] for j in range(6)] == pytest.approx(list(per_joint), rel=1e-12, abs=1e-15)
         opts = study.simulation_options()
-        rho = analyze_drive_loop(opts.controller(study.gains()), study.plant(), hold_pose(study),
+        # the drive loop of the run's own (mismatched) plant, the law cancelling with the study's model
+        plant, model = study.simulation_plants()
+        assert plant is not model
+        rho = analyze_drive_loop(opts.controller(study.gains()), plant, hold_pose(study), controller_plant=model,
                                  delay_samples=opts.delay_samples, velocity=opts.velocity).max_pole_magnitude
+        assert rho != pytest.approx(analyze_drive_loop(opts.controller(study.gains()), model, hold_pose(study),
+                                                       delay_samples=opts.delay_samples,
+                                                       velocity=opts.velocity).max_pole_magnitude, rel=1e-6)
         v = classify_run(api, spectral_radius=rho)
         assert row["spectral_radius"] == pytest.approx(rho, rel=1e-12)
         assert (row["verdict"], row["time_series_verdict"]) == (v.verdict, v.time_series_verdict)

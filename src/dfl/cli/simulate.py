@@ -143,7 +143,7 @@ def _run_simulate(args) -> int:
         trajectory = from_csv(args.trajectory, study.n)
         if study.check_joint_limits:   # --allow-outside-limits: trajectory.check_limits = false
             check_limits(trajectory, study.joint_limits, until=opts.duration_s)
-    plant = study.simulation_plants()[0]
+    plant, model = study.simulation_plants()
     traj = trajectory if trajectory is not None else study.trajectory()
     progress = _Progress(enabled=not args.json)
     try:
@@ -155,7 +155,7 @@ def _run_simulate(args) -> int:
                                             progress=lambda f: progress(f"simulate {opts.method}", f))
     except SimulationDiverged as exc:
         verdict = run_verdict(exc.partial_result, plant, controller=controller, trajectory=traj,
-                              velocity=opts.velocity, failure=exc)
+                              velocity=opts.velocity, failure=exc, controller_plant=model)
         if args.json:
             print(json.dumps({"verdict": verdict.verdict, "verdict_evidence": verdict.to_dict(),
                               "kind": "continuous" if continuous else "digital",
@@ -163,7 +163,8 @@ def _run_simulate(args) -> int:
         print(f"dfl simulate: the closed loop diverged: {exc}", file=sys.stderr)
         return 1
     progress("done", 1.0)
-    verdict = run_verdict(result, plant, controller=controller, trajectory=traj, velocity=opts.velocity)
+    verdict = run_verdict(result, plant, controller=controller, trajectory=traj, velocity=opts.velocity,
+                          controller_plant=model)
     summary = result.summary().to_dict()
     currents = current_report(result, plant.motors)
     if args.json:

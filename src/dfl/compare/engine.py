@@ -159,7 +159,8 @@ class JobResult:
         :func:`dfl.simulate.verdict.classify_run` (or ``classify_failure``).
     spectral_radius : float or None
         Spectral radius of the loop on the electrically driven arm linearized at the hold
-        pose (digital FL: :func:`~dfl.design.drive_loop.spectral_radius_inductance`; PID:
+        pose (digital FL: :func:`~dfl.design.drive_loop.spectral_radius_inductance`, the law
+        cancelling with the study's model, not the mismatched plant; PID:
         :func:`~dfl.design.drive_loop.pid_loop_matrix`); None for the continuous law and for a
         run with ``compensate_inductance`` on motors with ``L > 0`` (neither analysis models the
         compensation's term).
@@ -268,7 +269,7 @@ def run_job(job: CompareJob) -> JobResult:
                 kw["prewarp"] = study.design_values["prewarp_rad_s"]
             ctrl = discretize_pd(gains, **kw)
             rho = spectral_radius_inductance(ctrl, plant, q_end, delay_samples=opts.delay_samples,
-                                             velocity=opts.velocity)
+                                             velocity=opts.velocity, controller_plant=model)
             if electric:
                 law = DigitalComputedTorqueLaw(controller=ctrl, model=model, quantization=qres, velocity=opts.velocity)
                 run = simulate_sampled(plant, law, traj, duration, saturate=opts.saturate,

@@ -28,9 +28,10 @@ import numpy as np
 import scipy.linalg
 
 from .._validation import as_vector
+from .discretize import DiscreteController
 
-__all__ = ["DriveLoopAnalysis", "analyze_drive_loop", "drive_loop_matrix", "drive_loop_matrix_inductance",
-           "spectral_radius_inductance", "pid_loop_matrix"]
+__all__ = ["DriveLoopAnalysis", "DriveLoopLaw", "analyze_drive_loop", "drive_loop_matrix",
+           "drive_loop_matrix_inductance", "spectral_radius_inductance", "pid_loop_matrix"]
 
 VELOCITY_SOURCES = ("sampled", "backward_difference")
 
@@ -124,7 +125,30 @@ def _tf2ss(num, den):
     return A, B, C, D
 
 
-def _close_digital_loop(Phi, Gv, Gqd, Gq, controller, d: int, velocity: str) -> np.ndarray:
+def _checked_delay(delay_samples) -> int:
+    """The computation delay as an int (ValueError unless an integer >= 0)."""
+    if isinstance(delay_samples, bool) or int(delay_samples) != delay_samples or delay_samples < 0:
+        raise ValueError(f"delay_samples must be an integer >= 0, got {delay_samples!r}")
+    return int(delay_samples)
+
+
+def _check_velocity(velocity) -> None:
+    if velocity not in VELOCITY_SOURCES:
+        raise ValueError(f"velocity must be one of {VELOCITY_SOURCES}, got {velocity!r}")
+
+
+def _compensator_blocks(controller) -> tuple:
+    """Block-diagonal state space ``(Ac, Bc, Cc, Dc)`` of every joint's ``D(z)``."""
+    n = controller.num.shape[0]
+    comps = [_compensator_ss(controller.num[j], controller.den[j]) for j in range(n)]
+    Ac = scipy.linalg.block_diag(*[c[0] for c in comps]) if comps[0][0].size else np.zeros((0, 0))
+    Bc = scipy.linalg.block_diag(*[c[1] for c in comps]) if comps[0][0].size else np.zeros((0, n))
+    Cc = scipy.linalg.block_diag(*[c[2] for c in comps]) if comps[0][0].size else np.zeros((n, 0))
+    Dc = np.diag([float(c[3][0, 0]) for c in comps])
+    return Ac, Bc, Cc, Dc
+
+
+def _close_digital_loop(Phi, Gv, Gqd, Gq, controller, d: int, velocity: str, blocks=None) -> np.ndarray:
     """Close the digital loop around a plant discretized with held inputs ``(v, qd_k, q_k)``.
 
     The plant's one-sample map is ``x+ = Phi x + Gv v + Gqd qd_k + Gq q_k`` with
@@ -132,16 +156,13 @@ def _close_digital_loop(Phi, Gv, Gqd, Gq, controller, d: int, velocity: str) -> 
     currents). Stacked after it: the compensator ``D(z)`` of every joint (on ``e = -q``),
     the delay line of the ``d`` commands in flight (``3n`` each) and, for the
     backward-difference velocity, the previous measured position. Returns the (N, N)
-    closed-loop state matrix.
+    closed-loop state matrix. ``blocks``: :func:`_compensator_blocks` of the controller, when
+    the caller has them.
     """
     Np, n = Phi.shape[0], controller.num.shape[0]
     Ts = float(controller.Ts)
     I = np.eye(n)
-    comps = [_compensator_ss(controller.num[j], controller.den[j]) for j in range(n)]
-    Ac = scipy.linalg.block_diag(*[c[0] for c in comps]) if comps[0][0].size else np.zeros((0, 0))
-    Bc = scipy.linalg.block_diag(*[c[1] for c in comps]) if comps[0][0].size else np.zeros((0, n))
-    Cc = scipy.linalg.block_diag(*[c[2] for c in comps]) if comps[0][0].size else np.zeros((n, 0))
-    Dc = np.diag([float(c[3][0, 0]) for c in comps])
+    Ac, Bc, Cc, Dc = _compensator_blocks(controller) if blocks is None else blocks
     mc = Ac.shape[0]
     # state layout
     iq, iqd = slice(0, n), slice(n, 2 * n)
@@ -219,11 +240,8 @@ def drive_loop_matrix(controller, inertia, damping, gravity_stiffness=None, dela
     if B.shape != (n, n):
         raise ValueError(f"damping must have shape ({n},) or ({n}, {n}), got {B.shape}")
     G = np.zeros((n, n)) if gravity_stiffness is None else np.asarray(gravity_stiffness, dtype=float)
-    if isinstance(delay_samples, bool) or int(delay_samples) != delay_samples or delay_samples < 0:
-        raise ValueError(f"delay_samples must be an integer >= 0, got {delay_samples!r}")
-    d = int(delay_samples)
-    if velocity not in VELOCITY_SOURCES:
-        raise ValueError(f"velocity must be one of {VELOCITY_SOURCES}, got {velocity!r}")
+    d = _checked_delay(delay_samples)
+    _check_velocity(velocity)
     Ts = float(controller.Ts)
     Dinv = np.linalg.inv(Dm)
     I, Z = np.eye(n), np.zeros((n, n))
@@ -240,23 +258,28 @@ def drive_loop_matrix(controller, inertia, damping, gravity_stiffness=None, dela
 
 
 def analyze_drive_loop(controller, plant, pose, *, delay_samples: int = 0, velocity: str = "sampled",
-                       include_gravity: bool = True) -> DriveLoopAnalysis:
+                       include_gravity: bool = True, controller_plant=None) -> DriveLoopAnalysis:
     """Closed-loop poles of the digital loop on the plant linearized at rest at ``pose``.
 
-    A plant whose motors have an armature inductance (``motors.L > 0``) is analysed with its
-    currents as states (:func:`drive_loop_matrix_inductance`), the controller unchanged (the
-    paper's, which assumes ``L = 0``); otherwise :func:`drive_loop_matrix`.
+    A plant whose motors have an armature inductance (``motors.L > 0``), or a law whose model
+    is not the plant (``controller_plant``), is analysed by :func:`drive_loop_matrix_inductance`
+    (the currents of the motors with ``L > 0`` as states, the law the paper's, which assumes
+    ``L = 0``); otherwise by :func:`drive_loop_matrix`.
 
     Parameters
     ----------
     controller : DiscreteController
     plant : dfl.models.plant.Plant
+        The simulated (true) plant.
     pose : array_like, shape (n,)
         Linearization pose, rad.
     delay_samples : int
     velocity : {"sampled", "backward_difference"}
     include_gravity : bool
         Include the gravity stiffness ``dg/dq`` (central differences, step 1e-6 rad).
+    controller_plant : dfl.models.plant.Plant, optional
+        The model the law cancels with (``D``, ``h``, motor constants); default the plant
+        itself (perfect knowledge, as in :func:`drive_loop_matrix`).
 
     Returns
     -------
@@ -268,9 +291,9 @@ def analyze_drive_loop(controller, plant, pose, *, delay_samples: int = 0, veloc
         raise ValueError(f"the controller has {controller.num.shape[0]} joints but the plant has {n}")
     Dm = plant.D(q)
     B = np.diag(plant.motors.reflected_damping)
-    if plant.motors.has_inductance:   # the armature currents are states of the loop (it linearizes on its own)
+    if plant.motors.has_inductance or _is_mismatched(plant, controller_plant):   # (it linearizes on its own)
         Acl, _ = drive_loop_matrix_inductance(controller, plant, q, delay_samples=delay_samples, velocity=velocity,
-                                              include_gravity=include_gravity)
+                                              include_gravity=include_gravity, controller_plant=controller_plant)
     else:
         G = _gravity_stiffness(plant, q) if include_gravity else None
         Acl = drive_loop_matrix(controller, Dm, B, G, delay_samples, velocity)
@@ -327,7 +350,7 @@ def format_drive_loop_table(analyses) -> str:
 
 # --------------------------------------------------------------------------- with armature inductance
 def drive_loop_matrix_inductance(controller, plant, pose, *, delay_samples: int = 0, velocity: str = "sampled",
-                                 include_gravity: bool = True) -> tuple[np.ndarray, int]:
+                                 include_gravity: bool = True, controller_plant=None) -> tuple[np.ndarray, int]:
     """Closed-loop state matrix of the digital loop on the arm whose motors have inductance.
 
     The plant linearized at rest at ``pose`` with the armature currents of the joints
@@ -337,10 +360,15 @@ def drive_loop_matrix_inductance(controller, plant, pose, *, delay_samples: int 
         D qd' = (km/r) i - (bm/r^2) qd - G q
         L i'  = V - R i - (kb/r) qd
 
-    held voltage ``V_k = (R r/km) (D v_k + B qd_k + G q_k)`` (the paper's law, which
-    assumes ``L = 0``: ``B = r^-2 (bm + kb km/R)``), exact discretization over ``Ts``
+    held voltage ``V_k = (R r/km)^ (D^ v_k + B^ qd_k + G^ q_k)`` (the paper's law, which
+    assumes ``L = 0``: ``B = r^-2 (bm + kb km/R)``; ``^`` the law's model, the
+    ``controller_plant``, by default the plant), exact discretization over ``Ts``
     (matrix exponential), closed with ``D(z)``, the delay and the velocity source as
-    :func:`drive_loop_matrix`. With every ``L = 0`` it equals :func:`drive_loop_matrix`.
+    :func:`drive_loop_matrix`. With every ``L = 0`` and the plant as model it equals
+    :func:`drive_loop_matrix`. With a model that is not the plant the pose is the
+    linearization point, not an equilibrium of the loop: the law's gravity and the
+    plant's differ by a constant there, which shifts the rest point (a steady error)
+    but not the matrix, up to the change of ``D``, ``G`` over that shift.
 
     Parameters
     ----------
@@ -353,6 +381,8 @@ def drive_loop_matrix_inductance(controller, plant, pose, *, delay_samples: int 
     velocity : {"sampled", "backward_difference"}
     include_gravity : bool
         Gravity stiffness ``dg/dq`` by central differences (step 1e-6 rad).
+    controller_plant : dfl.models.plant.Plant, optional
+        The model the law cancels with; default the plant.
 
     Returns
     -------
@@ -366,36 +396,93 @@ def drive_loop_matrix_inductance(controller, plant, pose, *, delay_samples: int 
     q = as_vector("pose", pose, n)
     if controller.num.shape[0] != n:
         raise ValueError(f"the controller has {controller.num.shape[0]} joints but the plant has {n}")
-    if isinstance(delay_samples, bool) or int(delay_samples) != delay_samples or delay_samples < 0:
-        raise ValueError(f"delay_samples must be an integer >= 0, got {delay_samples!r}")
-    d = int(delay_samples)
-    if velocity not in VELOCITY_SOURCES:
-        raise ValueError(f"velocity must be one of {VELOCITY_SOURCES}, got {velocity!r}")
-    m = plant.motors
-    Ts = float(controller.Ts)
-    Dm = plant.D(q)
-    G = _gravity_stiffness(plant, q) if include_gravity else np.zeros((n, n))
-    # the law's voltage as a function of the held inputs w = (v, qd_k, q_k): V = Vw @ w
-    ginv = np.diag(1.0 / m.voltage_gain)
-    Vw = np.hstack([ginv @ Dm, ginv @ np.diag(m.reflected_damping), ginv @ G])
-    A, Bv, nL = _plant_voltage_model(plant, q, include_gravity, G=G)
-    Np = A.shape[0]
-    E = Bv @ Vw
-    big = np.zeros((Np + 3 * n, Np + 3 * n))
-    big[:Np, :Np] = A
-    big[:Np, Np:] = E
-    Mx = scipy.linalg.expm(big * Ts)
-    Phi, Gam = Mx[:Np, :Np], Mx[:Np, Np:]
-    Gv, Gqd, Gq = Gam[:, :n], Gam[:, n:2 * n], Gam[:, 2 * n:]
-    return _close_digital_loop(Phi, Gv, Gqd, Gq, controller, d, velocity), nL
+    law = controller_plant if _is_mismatched(plant, controller_plant) else plant
+    return DriveLoopLaw.of(controller, law, q, delay_samples=delay_samples, velocity=velocity,
+                           include_gravity=include_gravity).matrix(plant)
+
+
+@dataclass(frozen=True)
+class DriveLoopLaw:
+    """The law's side of :func:`drive_loop_matrix_inductance`, for analysing many plants with one law.
+
+    Configure once (:meth:`of`: the controller, the model it cancels with, the pose), then
+    :meth:`matrix` or :meth:`spectral_radius` for each simulated plant, for example every run
+    of a robustness sweep.
+
+    Attributes
+    ----------
+    controller : DiscreteController
+    pose : ndarray, shape (n,)
+        Linearization pose, rad.
+    delay_samples : int
+    velocity : str
+    include_gravity : bool
+    voltage_map : ndarray, shape (n, 3n)
+        The law's held voltage as a linear map of ``(v_k, qd_k, q_k)``, V per (rad/s^2, rad/s, rad):
+        ``(R r/km) [D, B, G]`` of the model at the pose.
+    compensator_blocks : tuple of ndarray
+        Block-diagonal state space ``(Ac, Bc, Cc, Dc)`` of every joint's ``D(z)``.
+    """
+
+    controller: DiscreteController
+    pose: np.ndarray
+    delay_samples: int
+    velocity: str
+    include_gravity: bool
+    voltage_map: np.ndarray
+    compensator_blocks: tuple
+
+    @classmethod
+    def of(cls, controller, model, pose, *, delay_samples: int = 0, velocity: str = "sampled",
+           include_gravity: bool = True) -> "DriveLoopLaw":
+        """The law of ``controller`` cancelling with ``model`` (a Plant), linearized at rest at ``pose`` (rad)."""
+        n = model.n
+        q = as_vector("pose", pose, n)
+        if controller.num.shape[0] != n:
+            raise ValueError(f"the controller has {controller.num.shape[0]} joints but the model has {n}")
+        d = _checked_delay(delay_samples)
+        _check_velocity(velocity)
+        G = _gravity_stiffness(model, q) if include_gravity else np.zeros((n, n))
+        ginv = np.diag(1.0 / model.motors.voltage_gain)
+        Vw = np.hstack([ginv @ model.D(q), ginv @ np.diag(model.motors.reflected_damping), ginv @ G])
+        return cls(controller, q, d, velocity, bool(include_gravity), Vw,
+                   _compensator_blocks(controller))
+
+    def matrix(self, plant) -> tuple[np.ndarray, int]:
+        """``(Acl, n_current)`` of :func:`drive_loop_matrix_inductance` on the simulated ``plant``."""
+        n = self.pose.shape[0]
+        if plant.n != n:
+            raise ValueError(f"the law has {n} joints but the plant has {plant.n}")
+        q = self.pose
+        Ts = float(self.controller.Ts)
+        G = _gravity_stiffness(plant, q) if self.include_gravity else np.zeros((n, n))
+        A, Bv, nL = _plant_voltage_model(plant, q, self.include_gravity, G=G)
+        Np = A.shape[0]
+        big = np.zeros((Np + 3 * n, Np + 3 * n))
+        big[:Np, :Np] = A
+        big[:Np, Np:] = Bv @ self.voltage_map
+        Mx = scipy.linalg.expm(big * Ts)
+        Phi, Gam = Mx[:Np, :Np], Mx[:Np, Np:]
+        Gv, Gqd, Gq = Gam[:, :n], Gam[:, n:2 * n], Gam[:, 2 * n:]
+        return _close_digital_loop(Phi, Gv, Gqd, Gq, self.controller, self.delay_samples, self.velocity,
+                                   self.compensator_blocks), nL
+
+    def spectral_radius(self, plant) -> float:
+        """Largest closed-loop pole magnitude of :meth:`matrix` on ``plant``."""
+        return float(np.max(np.abs(np.linalg.eigvals(self.matrix(plant)[0]))))
 
 
 def spectral_radius_inductance(controller, plant, pose, *, delay_samples: int = 0, velocity: str = "sampled",
-                               include_gravity: bool = True) -> float:
+                               include_gravity: bool = True, controller_plant=None) -> float:
     """Largest closed-loop pole magnitude of :func:`drive_loop_matrix_inductance`."""
     Acl, _ = drive_loop_matrix_inductance(controller, plant, pose, delay_samples=delay_samples, velocity=velocity,
-                                          include_gravity=include_gravity)
+                                          include_gravity=include_gravity, controller_plant=controller_plant)
     return float(np.max(np.abs(np.linalg.eigvals(Acl))))
+
+
+def _is_mismatched(plant, controller_plant) -> bool:
+    """Whether the law's model is another plant than the simulated one."""
+    return controller_plant is not None and controller_plant is not plant
 
 
 def _gravity_stiffness(plant, q) -> np.ndarray:
@@ -470,9 +557,7 @@ def pid_loop_matrix(gains, Ts: float, plant, pose, *, delay_samples: int = 0,
         State ``(dq, dqd, di_L, I_{k-1}, e_{k-1}, delayed commands)``.
     """
     n = plant.n
-    if isinstance(delay_samples, bool) or int(delay_samples) != delay_samples or delay_samples < 0:
-        raise ValueError(f"delay_samples must be an integer >= 0, got {delay_samples!r}")
-    d = int(delay_samples)
+    d = _checked_delay(delay_samples)
     A, Bv, _ = _plant_voltage_model(plant, pose, include_gravity)
     Np = A.shape[0]
     big = np.zeros((Np + n, Np + n))

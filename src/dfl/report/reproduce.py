@@ -92,13 +92,13 @@ class ReproduceResult:
 
 
 def run_verdict(result, plant, *, controller=None, trajectory=None, velocity: str = "sampled",
-                failure=None):
+                failure=None, controller_plant=None):
     """The :class:`dfl.simulate.verdict.RunVerdict` of a run, with the drive-loop evidence for a digital run.
 
     For a digital run (given its ``controller`` and ``trajectory``) the spectral radius is
     that of :func:`dfl.design.drive_loop.analyze_drive_loop` on ``plant`` at the hold pose
     (the trajectory's desired position at the run's last time), with the run's delay and
-    velocity source.
+    velocity source, the law cancelling with ``controller_plant``.
 
     Parameters
     ----------
@@ -110,6 +110,8 @@ def run_verdict(result, plant, *, controller=None, trajectory=None, velocity: st
     velocity : {"sampled", "backward_difference"}
     failure : SimulationDiverged, optional
         The exception of a run that diverged (then the verdict is ``diverged``).
+    controller_plant : dfl.models.plant.Plant, optional
+        The model the run's law used (default ``plant``: the law knows the plant).
 
     Returns
     -------
@@ -124,7 +126,7 @@ def run_verdict(result, plant, *, controller=None, trajectory=None, velocity: st
         pose = trajectory.evaluate(np.array([float(result.t[-1])]))[0][0]
         try:
             rho = float(analyze_drive_loop(controller, plant, pose, delay_samples=result.delay_samples,
-                                           velocity=velocity).max_pole_magnitude)
+                                           velocity=velocity, controller_plant=controller_plant).max_pole_magnitude)
         except np.linalg.LinAlgError:   # a singular linearization: the time series alone decides
             rho = None
         if rho is not None and not np.isfinite(rho):
@@ -455,14 +457,14 @@ def _analyse_and_write(study, out_dir, design, runs, timings, table_runs, t_tabl
 
     drive = analyze_drive_loops(design, study.plant(), hold_pose(study, float(runs["continuous"].t[-1])),
                                 velocity=study.simulation_options().velocity)
-    plant_true = study.simulation_plants()[0]
+    plant_true, model = study.simulation_plants()
     velocity = study.simulation_options().velocity
     verdicts = {}
     for name, r in runs.items():
         method = r.method if r.kind == "digital" else None
         verdicts[name] = run_verdict(r, plant_true, controller=design.controllers.get(method) if method else None,
                                      trajectory=study.trajectory(), velocity=velocity,
-                                     failure=r.metadata.get("failure"))
+                                     failure=r.metadata.get("failure"), controller_plant=model)
     claims = tuple(evaluate_claims(study, design, runs, drive, verdicts=verdicts))
     _stage(progress, "figures and report", 0.8)
     t0 = time.perf_counter()

@@ -23,10 +23,11 @@ Rows (:func:`default_perturbations`):
   everything).
 
 A cell's spectral radius, used by the verdict, is the drive-loop analysis
-(:func:`dfl.design.drive_loop.analyze_drive_loop`) of the nominal plant at the hold
-pose, with the cell's design, delay and velocity source. It is given only to cells
-whose plant is the analysed one (nominal, delay, quantization rows); the rows with
-model error or friction are judged on their time series alone.
+(:func:`dfl.design.drive_loop.analyze_drive_loop`) of the cell's simulated plant at the
+hold pose (with its model error: the law cancels with the nominal model), with the
+cell's design, delay and velocity source. The rows with Coulomb friction in the plant
+get none (the friction's sign function has no linearization at rest) and are judged on
+their time series alone.
 
 :func:`sensitivity_runs` is the building block (:mod:`dfl.report.sensitivity_runs`, its
 names importable from here too): one row of metrics per :class:`SensitivityCase` (any

@@ -143,7 +143,7 @@ def _reduce_point(study, i, outcomes, *, expected, drive_loop) -> tuple:
         if dataclasses.replace(base, duration_s=opts.duration_s) != opts:
             raise RuntimeError(f"the study of point {i} simulates {base}, not the case's {opts}")
         rho = None
-        if drive_loop and not opts.has_mismatch:
+        if drive_loop and not opts.coulomb:   # no linearization of the friction's sign at rest
             pose = hold_pose(study, opts.duration_s)
             key = pose.tobytes()
             if key not in radii:
@@ -154,12 +154,14 @@ def _reduce_point(study, i, outcomes, *, expected, drive_loop) -> tuple:
 
 
 def _drive_loop_radius(study, pose) -> float:
-    """Spectral radius of the study's nominal drive loop at ``pose`` for its design, delay and velocity source."""
+    """Spectral radius of the study's drive loop at ``pose`` for its design, delay and velocity source: on its
+    simulated plant (with the model error of ``[simulation.mismatch]``), the law cancelling with its model."""
     from ..design.drive_loop import analyze_drive_loop
 
     opts = study.simulation_options()
-    a = analyze_drive_loop(study.controller(), study.plant(), pose, delay_samples=opts.delay_samples,
-                           velocity=opts.velocity)
+    plant, model = study.simulation_plants(opts)
+    a = analyze_drive_loop(study.controller(), plant, pose, delay_samples=opts.delay_samples,
+                           velocity=opts.velocity, controller_plant=model)
     return float(a.max_pole_magnitude)
 
 
@@ -245,8 +247,8 @@ def sensitivity_runs(study, cases=None, *, duration: float | None = None, progre
         Not used (each case's study computes the study's gains); kept so that calls that
         passed the study's gains keep working.
     drive_loop : bool
-        Give the verdict the drive-loop spectral radius of cases without model error
-        (default True; see the module docstring).
+        Give the verdict the drive-loop spectral radius of cases without Coulomb friction
+        in the plant (default True; see the module docstring).
     processes : int or None
         Worker processes (forked, so the compiled kernels are not compiled again); 1
         (default) runs in this process, None uses every core. The rows are the same

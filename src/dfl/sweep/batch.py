@@ -3,8 +3,7 @@
 What does not change between runs is computed once per *configuration* (a
 distinct set of values of the keys that need a new study: everything but the
 true plant's mismatch) and kept in the process: the study, gains, controller,
-the controller's model, trajectory samples, the hold voltage and the drive-loop
-analysis's spectral radius at the hold pose. The runs of a configuration differ
+the controller's model, trajectory samples and the hold voltage. The runs of a configuration differ
 only in the simulated plant (``simulation.mismatch``'s link masses, payload and
 motor constants, :data:`dfl.sweep.spec.FAST_KEYS`); their parameter arrays are
 built in numpy and :func:`digital_batch` calls the compiled digital loop of
@@ -12,14 +11,17 @@ built in numpy and :func:`digital_batch` calls the compiled digital loop of
 specialization), with every carried buffer reset, so a run's numbers do not depend
 on the batch it is in.
 
-Each run's verdict is :func:`dfl.simulate.verdict.classify_run` (with the
-configuration's spectral radius) or :func:`~dfl.simulate.verdict.classify_failure`;
+Each run's verdict is :func:`dfl.simulate.verdict.classify_run` (with the spectral
+radius of :func:`dfl.design.drive_loop.analyze_drive_loop` for the run's own simulated
+plant at the hold pose, the law cancelling with the controller's model) or
+:func:`~dfl.simulate.verdict.classify_failure`;
 its metrics are those of :meth:`dfl.simulate.SimulationResult.summary` (over the
 output points at the sample instants and the end time).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -50,7 +52,7 @@ from .plan import SweepPlan
 from .rows import METRICS, empty_row, normalize_frame, rows_table  # noqa: F401 (normalize_frame: importable from here)
 
 __all__ = ["SweepContext", "run_batch", "digital_batch", "BatchPlants", "BatchStart", "BatchOutput", "BatchWork",
-           "batch_work", "METRICS", "fast_plant_arrays", "prepare_config", "clear_cache"]
+           "batch_work", "METRICS", "fast_plant_arrays", "prepare_config", "clear_cache", "run_spectral_radius"]
 
 _MISMATCH = "simulation.mismatch."
 _MOTOR_KEYS = (("Jm_scale", "Jm"), ("bm_scale", "bm"), ("km_scale", "km"), ("kb_scale", "kb"), ("R_scale", "R"))
@@ -262,7 +264,7 @@ def prepare_config(ctx: SweepContext, config: dict) -> _Config:
 
 def _build_config(ctx: SweepContext, config: dict) -> _Config:
     from ..control.laws import DigitalComputedTorqueLaw, encoder_resolution
-    from ..design.drive_loop import analyze_drive_loop
+    from ..design.drive_loop import DriveLoopLaw
     from ..models.compiled import _rotation_from_z
     from ..report.reproduce import hold_pose
     from ..simulate.bundles import controller_model, plant_bundle
@@ -298,8 +300,8 @@ def _build_config(ctx: SweepContext, config: dict) -> _Config:
     placement = payload_placement(base.arm)
     Q_last = _rotation_from_z(params.axis[-1])
     pose = hold_pose(study)
-    rho = float(analyze_drive_loop(controller, model, pose, delay_samples=opts.delay_samples,
-                                   velocity=opts.velocity).max_pole_magnitude)
+    drive_loop = _DriveLoopCase(DriveLoopLaw.of(controller, model, pose, delay_samples=opts.delay_samples,
+                                                velocity=opts.velocity), base)
     q_d_out, _, _ = traj.evaluate(np.append(t_samples, T))
     loop = DigitalLoop(
         n_samples=K, Ts=Ts, t_end=T, model=controller_model(model),
@@ -312,7 +314,8 @@ def _build_config(ctx: SweepContext, config: dict) -> _Config:
     start = BatchStart(np.array(x0, dtype=float), np.array(law.measure(x0[:n]), dtype=float),
                        np.array(V_hold, dtype=float), np.array(sat_hold, dtype=np.bool_))
     # the simulated plant before the mismatch: its chain and Coulomb friction (the rest is per run)
-    arrays = {"base": plant_bundle(base), "loop": loop, "start": start, "t_samples": t_samples, "q_d_out": q_d_out}
+    arrays = {"base": plant_bundle(base), "loop": loop, "start": start, "t_samples": t_samples, "q_d_out": q_d_out,
+              "drive_loop": drive_loop}
     sv = study.simulation_values
     basevals = {
         "mass": np.array(z.mass), "com": np.array(z.com), "Ic": np.array(z.inertia_com),
@@ -323,7 +326,50 @@ def _build_config(ctx: SweepContext, config: dict) -> _Config:
                    "payload_com_m": np.array(sv["payload_com_m"], dtype=float),
                    **{k: np.array(sv[k]) for k, _ in _MOTOR_KEYS}},
     }
-    return _Config(study, None, n, K, Ts, T, rho, arrays, basevals)
+    cfg = _Config(study, None, n, K, Ts, T, math.nan, arrays, basevals)
+    return dataclasses.replace(cfg, spectral_radius=run_spectral_radius(cfg, {}))
+
+
+class _DriveLoopCase(NamedTuple):
+    """What the drive-loop analysis of a configuration's runs shares: the law's side, and the
+    simulated plant before a run's mismatch."""
+
+    law: object
+    base: object
+
+
+def _mismatch_values(cfg: _Config, fast: dict) -> dict:
+    """The ``simulation.mismatch`` values of a run: the study's, with the run's ``fast`` ones."""
+    n = cfg.n
+    vals = dict(cfg.base["values"])
+    for key, v in fast.items():
+        name = key[len(_MISMATCH):]
+        vals[name] = float(v) if name == "payload_kg" else (
+            np.array(v, dtype=float) if name == "payload_com_m" else _per_joint(v, n))
+    return vals
+
+
+def run_spectral_radius(cfg: _Config, fast: dict) -> float:
+    """Spectral radius of the drive loop of the run with the mismatch values ``fast``.
+
+    :func:`dfl.design.drive_loop.analyze_drive_loop` at the configuration's hold pose on the
+    run's simulated plant (:func:`dfl.simulate.mismatched_plant` of the study's plant with the
+    run's mismatch), the law cancelling with the controller's model (the configuration's
+    :class:`~dfl.design.drive_loop.DriveLoopLaw`); nan when the linearization is singular or
+    not finite (then the time series alone decides the verdict).
+    """
+    from ..simulate import mismatched_plant
+
+    case = cfg.arrays["drive_loop"]
+    vals = _mismatch_values(cfg, fast)
+    try:
+        plant = mismatched_plant(case.base, mass_scale=vals["mass_scale"], payload_kg=vals["payload_kg"],
+                                 payload_com=vals["payload_com_m"],
+                                 motor_scale={name: vals[key] for key, name in _MOTOR_KEYS})
+        rho = case.law.spectral_radius(plant)
+    except np.linalg.LinAlgError:
+        return math.nan
+    return rho if math.isfinite(rho) else math.nan
 
 
 def fast_plant_arrays(cfg: _Config, fast: dict) -> dict:
@@ -336,11 +382,7 @@ def fast_plant_arrays(cfg: _Config, fast: dict) -> dict:
     """
     b = cfg.base
     n = cfg.n
-    vals = dict(b["values"])
-    for key, v in fast.items():
-        name = key[len(_MISMATCH):]
-        vals[name] = float(v) if name == "payload_kg" else (
-            np.array(v, dtype=float) if name == "payload_com_m" else _per_joint(v, n))
+    vals = _mismatch_values(cfg, fast)
     s = _per_joint(vals["mass_scale"], n)
     mass = b["mass"] * s
     com = b["com"].copy()
@@ -420,7 +462,6 @@ def _run_group(ctx: SweepContext, cfg: _Config, items: list, rows: dict) -> None
     digital_batch(a["base"], plants, loop, a["start"], work,
                   BatchOutput(Es, Vas, Sats, Xout, status, info, finfo, stats))
     t_out = np.append(a["t_samples"], cfg.T)
-    rho = cfg.spectral_radius
     # the metrics of every run at once (the reductions run along the time axis as per run: the
     # same bits); a diverged run's are computed but not used
     q_all = Xout[:, :, :n]
@@ -433,7 +474,9 @@ def _run_group(ctx: SweepContext, cfg: _Config, items: list, rows: dict) -> None
     columns = {name: [f"{name}[{j}]" for j in range(n)] for name in metrics}
     for i, (run, g, values, fast) in enumerate(good):
         row = rows[run]
-        row["spectral_radius"] = rho
+        rho_run = run_spectral_radius(cfg, fast) if fast else cfg.spectral_radius
+        rho = None if math.isnan(rho_run) else rho_run
+        row["spectral_radius"] = rho_run
         if status[i] != 0:
             st = int(status[i])
             joint = int(info[i, 1])

@@ -87,8 +87,8 @@ def summarize(runs_path, plan: SweepPlan, source: str = "") -> dict:
         within = int(((part["status"] == "ok") & (part["max_abs_error_rad"] <= spec)).sum())
         meets = int(part["meets_spec"].sum())
         err = ok["max_abs_error_rad"].to_numpy(float)
-        rho = part["spectral_radius"].dropna()
-        rho = float(rho.iloc[0]) if len(rho) else math.nan
+        radii = part["spectral_radius"].dropna().to_numpy(float)
+        rho = float(np.median(radii)) if radii.size else math.nan
         ts = part["time_series_verdict"]
         ts = ts[ts != ""]
         majority = ts.value_counts().idxmax() if len(ts) else ""
@@ -100,6 +100,7 @@ def summarize(runs_path, plan: SweepPlan, source: str = "") -> dict:
             "time_series_verdict_counts": {k: int((ts == k).sum()) for k in _VERDICT_ORDER},
             "majority_time_series_verdict": majority,
             "spectral_radius": _num(rho),
+            "spectral_radius_range": [_num(float(radii.min())), _num(float(radii.max()))] if radii.size else None,
             "fraction_within_spec": within / n if n else None,
             "fraction_meeting_spec": meets / n if n else None,
             "fraction_meeting_spec_95ci": [_num(x) for x in wilson_interval(meets, n)],
