@@ -349,3 +349,33 @@ def test_a_continuous_runs_summary_records_no_sampling_options(tmp_path):
     assert main(["simulate", "--duration", "0.1", "--out", str(out_d)]) == 0
     options = json.loads((out_d / "summary.json").read_text())["options"]
     assert options["Ts_s"] == 0.01 and options["delay_samples"] == 0 and options["velocity"] == "sampled"
+
+
+def test_simulate_trajectory_csv_takes_the_studys_spline_end_condition(capsys, tmp_path):
+    # the desired trajectory of `dfl simulate --trajectory` is the spline with the study's trajectory.csv_bc:
+    # samples with non-zero end slopes, where clamped, natural and not-a-knot splines differ by ~1e-3 rad
+    from scipy.interpolate import CubicSpline
+
+    t = np.linspace(0.0, 0.4, 9)
+    q = 0.1 * np.sin(3.0 * t[:, None] + np.arange(6))
+    path = tmp_path / "given.csv"
+    np.savetxt(path, np.column_stack([t, q]), delimiter=",", header="t_s," + ",".join(f"q{j}" for j in range(6)),
+               comments="", fmt="%.17g")
+    own = tmp_path / "own.csv"   # the study's own trajectory, not the one simulated
+    own.write_text("t_s,q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0,0\n1,0,0,0,0,0,0\n")
+    used = {}
+    for bc in ("natural", "not-a-knot"):
+        study = tmp_path / f"{bc}.toml"
+        study.write_text(f'[robot]\nbuiltin = "puma560"\n\n[trajectory]\nkind = "csv"\ncsv = "own.csv"\n'
+                         f'csv_bc = "{bc}"\n')
+        out = tmp_path / bc
+        code, _, err = run(capsys, "simulate", "--config", str(study), "--trajectory", str(path), "--method",
+                           "continuous", "--duration", "0.4", "--out", str(out))
+        assert code == 0, err
+        data = np.genfromtxt(out / "timeseries.csv", delimiter=",", names=True)
+        q_d = np.column_stack([data[f"q_d{j + 1}_rad"] for j in range(6)])
+        expected = CubicSpline(t, q, bc_type=bc, axis=0)(data["t_s"])
+        np.testing.assert_allclose(q_d, expected, rtol=0, atol=1e-15)
+        used[bc] = q_d
+        assert not np.allclose(q_d, CubicSpline(t, q, bc_type="clamped", axis=0)(data["t_s"]), rtol=0, atol=1e-6)
+    assert np.max(np.abs(used["natural"] - used["not-a-knot"])) > 1e-5

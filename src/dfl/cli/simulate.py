@@ -33,7 +33,10 @@ def _add_simulate(sub) -> None:
                    help="quantize positions: encoder counts per motor revolution (one or per joint)")
     p.add_argument("--velocity", choices=["sampled", "backward_difference"],
                    help="velocity used by the controller: sampled, or backward difference of the encoder")
-    p.add_argument("--trajectory", metavar="CSV", help="desired trajectory file: t_s, then q_d per joint (rad)")
+    p.add_argument("--trajectory", metavar="CSV",
+                   help="desired trajectory file: a header row, then t_s and q_d per joint (rad); the cubic "
+                        "spline through it has the study's end condition trajectory.csv_bc (clamped: zero "
+                        "velocity at the ends, unless the study's trajectory is of kind csv and sets it)")
     p.add_argument("--allow-outside-limits", action="store_true",
                    help="do not refuse a trajectory (or state) outside the joint limits")
     p.add_argument("--duration", type=float, metavar="S", help="simulated time, s")
@@ -127,7 +130,7 @@ def _run_simulate(args) -> int:
     from ..report.tables import format_table
     from ..simulate import SimulationDiverged
     from ..simulate.sampled import current_report
-    from ..simulate.trajectories import check_limits, from_csv
+    from ..simulate.trajectories import check_limits
     study = _simulate_study(_load_study(args), args)
     opts, gains = study.simulation_options(), study.gains()
     continuous = args.method == "continuous"
@@ -140,7 +143,7 @@ def _run_simulate(args) -> int:
                          delay_name=names.get("simulation.delay_samples", "simulation.delay_samples"))
     trajectory = None
     if args.trajectory:
-        trajectory = from_csv(args.trajectory, study.n)
+        trajectory = study.csv_trajectory(args.trajectory)
         if study.check_joint_limits:   # --allow-outside-limits: trajectory.check_limits = false
             check_limits(trajectory, study.joint_limits, until=opts.duration_s)
     plant = study.simulation_plants()[0]

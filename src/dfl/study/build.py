@@ -350,6 +350,35 @@ class Study:
             self._trajectory = self._build_trajectory()
         return self._trajectory
 
+    def csv_trajectory(self, path):
+        """A desired trajectory read from the CSV file ``path``, with this study's spline end condition.
+
+        The rule for every CSV trajectory of a study, its own ``trajectory.csv`` and the file of
+        ``dfl simulate --trajectory``: :func:`dfl.simulate.trajectories.from_csv` with
+        ``bc_type = trajectory.csv_bc`` (``"clamped"``, zero velocity at the ends, when the study's
+        trajectory is not of kind ``"csv"``). Not checked against the joint limits (see
+        :func:`dfl.simulate.trajectories.check_limits`).
+
+        Parameters
+        ----------
+        path : str or Path
+            The CSV file (a relative path is the caller's: :meth:`trajectory` resolves the
+            study's own file against the study file's folder).
+
+        Returns
+        -------
+        SampledTrajectory
+            Positions q_d (rad) of the :attr:`n` joints through the samples, velocity and
+            acceleration of the cubic spline.
+
+        Raises
+        ------
+        ValueError
+            The file is not a valid trajectory CSV of :attr:`n` joints (see ``from_csv``).
+        """
+        from ..simulate import trajectories as tr
+        return tr.from_csv(path, self.n, bc_type=self.trajectory_section.csv_bc)
+
     def _build_trajectory(self):
         from ..simulate import trajectories as tr
         t = self.trajectory_section
@@ -370,7 +399,7 @@ class Study:
                 traj = tr.sinusoid(_joint_array(t.amplitude_rad, n), _joint_array(t.frequency_hz, n),
                                    _joint_array(t.offset_rad, n), _joint_array(t.phase_rad, n), duration=duration_s)
             else:
-                traj = tr.from_csv(self.base_dir / str(t.csv), n, bc_type=t.csv_bc)
+                traj = self.csv_trajectory(self.base_dir / str(t.csv))
         except ValueError as exc:
             raise StudyError(key, str(exc)) from None
         if t.check_limits:
