@@ -228,3 +228,40 @@ def test_prewarp_with_another_method_is_refused(capsys):
     args = build_parser().parse_args(["simulate", "--prewarp", "30"])
     from dfl.cli.simulate import _simulate_study
     assert _simulate_study(parse_study(study), args).simulation_options().prewarp_rad_s == 30.0
+
+
+def test_the_digital_only_fields_are_what_the_continuous_loop_does_not_read():
+    """dfl.study.options.DIGITAL_ONLY_FIELDS, the one table read by the continuous-loop refusal and the
+    summary writer: each field changes a digital run (with the method that reads it) and leaves a
+    continuous run bit-identical; the fields of the true plant change the continuous run."""
+    import dataclasses
+
+    from dfl.study.options import DIGITAL_ONLY_FIELDS, digital_only_keys
+
+    study = load_study(PUMA)
+    base = dataclasses.replace(study.simulation_options(), duration_s=0.05)
+    changes = {"Ts_s": 0.005, "prewarp_rad_s": 30.0, "derivative_filter_tau_s": 1e-3, "delay_samples": 1,
+               "encoder_counts": (100.0,) * 6, "velocity": "backward_difference"}
+    reads = {"prewarp_rad_s": "prewarp", "derivative_filter_tau_s": "filtered_tustin"}
+    assert set(DIGITAL_ONLY_FIELDS) == set(changes)
+
+    def runs(opts, kind):
+        r = getattr(study, f"simulate_{kind}")(options=opts)
+        return np.concatenate([r.q.ravel(), r.V.ravel()])
+
+    ref = runs(base, "continuous")
+    for name, value in changes.items():
+        opts = dataclasses.replace(base, method=reads.get(name, "tustin"))
+        assert np.array_equal(runs(dataclasses.replace(opts, **{name: value}), "continuous"), ref), name
+        digital = runs(opts, "digital")
+        assert not np.array_equal(runs(dataclasses.replace(opts, **{name: value}), "digital"), digital), name
+    for name, value in {"mass_scale": (1.2,) * 6, "payload_kg": 1.0, "coulomb": True,
+                        "motor_scale": (("km", (0.9,) * 6),)}.items():
+        assert not np.array_equal(runs(dataclasses.replace(base, **{name: value}), "continuous"), ref), name
+    # a continuous run records them as None, a digital one as the options hold them
+    assert base.recorded(("Ts_s", "velocity", "payload_kg"), continuous=True) == {
+        "Ts_s": None, "velocity": None, "payload_kg": 0.0}
+    assert base.recorded(("Ts_s", "velocity")) == {"Ts_s": 0.01, "velocity": "sampled"}
+    # the refusal reads the same table: every simulate option that sets one of these keys
+    refused = {o.option for o in OVERRIDES if "simulate" in o.commands and o.key in digital_only_keys()}
+    assert refused == {"--Ts", "--prewarp", "--delay", "--encoder-counts", "--velocity"}

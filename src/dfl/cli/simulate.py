@@ -13,9 +13,10 @@ __all__ = ["gains_from_args", "simulation_options_from_args"]
 #: The discretization methods, spelled out so that building the parser does not import dfl.design
 #: (0.6 s of scipy.signal): bad input is refused in well under a second (tests/test_cli.py checks the list).
 _METHODS = ("tustin", "prewarp", "backward", "filtered_tustin")
-#: The options that only the digital loop reads: the continuous loop has no sampler, prewarping,
-#: computation delay, encoder or velocity estimate.
-_DIGITAL_ONLY = ("--Ts", "--prewarp", "--delay", "--encoder-counts", "--velocity")
+#: The fields of the run's options that ``summary.json`` records under ``"options"`` (with the method,
+#: trajectory, gains and currents), in this order.
+_RECORDED = ("Ts_s", "delay_samples", "velocity", "encoder_counts", "mass_scale", "payload_kg", "coulomb",
+             "saturate")
 
 
 def _add_simulate(sub) -> None:
@@ -77,18 +78,22 @@ def _simulate_study(study, args):
 def _check_options_used(args, method: str) -> None:
     """Refuse an option that the run would not read (ValueError naming it), before any work.
 
-    The continuous loop reads none of :data:`_DIGITAL_ONLY`; ``--prewarp`` only the
-    prewarped Tustin (``method``: the simulated one, ``--method`` or the study's).
+    The continuous loop reads none of the options that set a field of
+    :data:`dfl.study.options.DIGITAL_ONLY_FIELDS`; ``--prewarp`` only the prewarped Tustin
+    (``method``: the simulated one, ``--method`` or the study's).
     """
-    given = [o.option for o, _ in given_overrides(args, "simulate")]
+    given = [o for o, _ in given_overrides(args, "simulate")]
     if args.method == "continuous":
-        unused = [o for o in _DIGITAL_ONLY if o in given]
+        from ..study.options import digital_only_keys
+
+        digital = digital_only_keys()
+        unused = list(dict.fromkeys(o.option for o in given if o.key in digital))
         if unused:
             raise ValueError(f"{', '.join(unused)}: the continuous loop (--method continuous) has no sampling "
                              f"period, prewarping, computation delay, encoder or velocity estimate; give "
                              f"{'it' if len(unused) == 1 else 'them'} with a digital --method "
                              f"({', '.join(_METHODS)})")
-    elif "--prewarp" in given and method != "prewarp":
+    elif "--prewarp" in (o.option for o in given) and method != "prewarp":
         source = "--method" if args.method else "the study's simulation.method"
         raise ValueError(f"--prewarp: only --method prewarp reads the prewarping frequency; the simulated method "
                          f"is {method} ({source})")
@@ -191,13 +196,9 @@ def _run_simulate(args) -> int:
     if not verdict.ok:
         print(f"dfl simulate: warning: the run is {verdict.verdict}, not converged: {verdict.reason}", file=sys.stderr)
     if args.out:
-        # the continuous loop reads neither the sampling period nor the delay, quantization or velocity source
-        digital_only = {"Ts_s": opts.Ts_s, "delay_samples": opts.delay_samples, "velocity": opts.velocity,
-                        "encoder_counts": opts.encoder_counts}
-        if continuous:
-            digital_only = dict.fromkeys(digital_only)
-        extra = {"method": "continuous" if continuous else opts.method, **digital_only, "mass_scale": opts.mass_scale,
-                 "payload_kg": opts.payload_kg, "coulomb": opts.coulomb, "saturate": opts.saturate,
+        # a continuous run records the options only the digital loop reads as null (SimulationOptions.recorded)
+        extra = {"method": "continuous" if continuous else opts.method,
+                 **opts.recorded(_RECORDED, continuous=continuous),
                  "trajectory": args.trajectory or "study", "Kp": gains.Kp, "Kd": gains.Kd, "currents": currents}
         files = write_run(result, args.out, V_max=study.plant().motors.V_max, extra=extra, force=args.force,
                           command=args.command_line, verdict=verdict)

@@ -13,7 +13,8 @@ import numpy as np
 
 from ..design.discretize import discretize_pd
 
-__all__ = ["SimulationOptions", "OPTION_KEYS", "option_study_keys", "method_fields"]
+__all__ = ["SimulationOptions", "OPTION_KEYS", "DIGITAL_ONLY_FIELDS", "option_study_keys", "method_fields",
+           "digital_only_keys"]
 
 _MOTOR_SCALES = (("Jm_scale", "Jm"), ("bm_scale", "bm"), ("km_scale", "km"), ("kb_scale", "kb"), ("R_scale", "R"))
 
@@ -25,6 +26,23 @@ OPTION_KEYS = {"duration_s": "simulation.duration_s", "Ts_s": "design.Ts_s", "me
                "saturate": "simulation.saturate", "mass_scale": "simulation.mismatch.mass_scale",
                "payload_kg": "simulation.mismatch.payload_kg", "payload_com_m": "simulation.mismatch.payload_com_m",
                "coulomb": "simulation.mismatch.coulomb"}
+
+#: The :class:`SimulationOptions` fields that only the digital loop reads: the continuous loop has no
+#: sampler, prewarping, derivative filter, computation delay, encoder or velocity estimate. The one table
+#: of them: ``dfl simulate --method continuous`` refuses the options that set them
+#: (:func:`digital_only_keys`), and a continuous run records them as None (:meth:`SimulationOptions.recorded`).
+DIGITAL_ONLY_FIELDS = ("Ts_s", "prewarp_rad_s", "derivative_filter_tau_s", "delay_samples", "encoder_counts",
+                       "velocity")
+
+#: The study file's keys of the fields that are several keys of the file (the others: :data:`OPTION_KEYS`).
+_FIELD_KEYS = {"encoder_counts": ("simulation.quantize", "simulation.encoder_counts"),
+               "motor_scale": tuple(f"simulation.mismatch.{key}" for key, _ in _MOTOR_SCALES)}
+
+
+def digital_only_keys() -> frozenset:
+    """The study file's key paths that set a field of :data:`DIGITAL_ONLY_FIELDS` (``"design.Ts_s"``, ...)."""
+    return frozenset(k for name in DIGITAL_ONLY_FIELDS
+                     for k in (_FIELD_KEYS[name] if name in _FIELD_KEYS else (OPTION_KEYS[name],)))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -95,6 +113,15 @@ class SimulationOptions:
         """True if the true plant differs from the controller's model."""
         return (any(s != 1.0 for s in self.mass_scale) or self.payload_kg != 0.0 or bool(self.motor_scale)
                 or self.coulomb)
+
+    def recorded(self, names, *, continuous: bool = False) -> dict:
+        """The fields ``names`` as a run's record gives them: ``{name: value}`` in the order of ``names``.
+
+        A continuous run (``continuous``) reads none of :data:`DIGITAL_ONLY_FIELDS`: those are None
+        in its record, not the study's values. Values as the fields hold them (tuples stay tuples).
+        """
+        return {name: None if continuous and name in DIGITAL_ONLY_FIELDS else getattr(self, name)
+                for name in names}
 
     def discretize_kwargs(self) -> dict:
         """Keyword arguments of :func:`dfl.design.discretize.discretize_pd` after ``gains``."""
