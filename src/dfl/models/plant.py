@@ -159,6 +159,58 @@ class Plant:
         q, qd = x[: self.n], x[self.n:]
         return np.concatenate([qd, self.acceleration(q, qd, V)])
 
+    # ------------------------------------------------------------------ inverse dynamics through the motors
+    def required_current(self, q, qd, qdd) -> np.ndarray:
+        """Armature currents that make this plant move with ``(q, qd, qdd)``, A, shape (n,).
+
+        The motor equations (:mod:`dfl.models.motors`) solved for the current, with the arm's
+        inverse dynamics as the load (:meth:`electric_state_derivative` read backwards)::
+
+            i = (r / km) [M(q) qdd + c(q, qd) + g(q) + r^-2 Jm qdd + r^-2 bm qd + tau_coulomb(qd)]
+
+        Parameters
+        ----------
+        q, qd, qdd : array_like, shape (n,)
+            Joint angles (rad), velocities (rad/s) and accelerations (rad/s^2).
+        """
+        q = as_vector("q", q, self.n)
+        qd = as_vector("qd", qd, self.n)
+        qdd = as_vector("qdd", qdd, self.n)
+        m = self.motors
+        load = self.arm.inverse_dynamics(q, qd, qdd) + (m.Jm * qdd + m.bm * qd) / m.r**2 + self.friction(qd)
+        return (m.r / m.km) * load
+
+    def required_voltage(self, q, qd, qdd, di_dt=None) -> np.ndarray:
+        """Armature voltages that make this plant move with ``(q, qd, qdd)``, V, shape (n,).
+
+        ``V = R i + (kb / r) qd + L di/dt`` with ``i`` the :meth:`required_current`: the
+        resistive drop, the back-EMF and, with an armature inductance, the inductive drop
+        (``L = 0``: ``V = R km^-1 r (D(q) qdd + h(q, qd) + tau_coulomb(qd))``, what the
+        computed-torque law with this plant as its model sends at zero tracking error).
+
+        Parameters
+        ----------
+        q, qd, qdd : array_like, shape (n,)
+            rad, rad/s, rad/s^2.
+        di_dt : array_like, shape (n,), optional
+            Rate of change of the required current along the motion, A/s; needed (and read)
+            only when some motor has ``L > 0``.
+
+        Raises
+        ------
+        ValueError
+            ``di_dt`` not given for motors with ``L > 0``.
+        """
+        m = self.motors
+        cur = self.required_current(q, qd, qdd)
+        V = m.R * cur + (m.kb / m.r) * np.asarray(qd, dtype=float)
+        if self.has_inductance:
+            if di_dt is None:
+                raise ValueError(f"{self.name}: the motors have an armature inductance (L > 0): give di_dt, the "
+                                 f"rate of change of the required current (A/s)")
+            V = V + m.L * as_vector("di_dt", di_dt, self.n)
+        return V
+
     # ------------------------------------------------------------------ armature inductance
     @property
     def has_inductance(self) -> bool:

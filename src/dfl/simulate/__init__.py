@@ -37,6 +37,7 @@ if TYPE_CHECKING:  # the names, for type checkers; at run time they load on firs
         simulate_digital,
         simulate_digital_horizons,
     )
+    from .required import RequiredVoltage, required_voltage
     from .results import RunSummary, SimulationDiverged, SimulationResult
     from .sampled import simulate_sampled
     from .verdict import VERDICTS, RunVerdict, classify_failure, classify_run
@@ -71,6 +72,8 @@ _LAZY = {
     "simulate_digital": ".engine",
     "simulate_digital_horizons": ".engine",
     "simulate_sampled": ".sampled",
+    "RequiredVoltage": ".required",
+    "required_voltage": ".required",
     "RunSummary": ".results",
     "SimulationDiverged": ".results",
     "SimulationResult": ".results",
@@ -111,6 +114,8 @@ __all__ = [
     "simulate_digital",
     "simulate_digital_horizons",
     "simulate_sampled",
+    "RequiredVoltage",
+    "required_voltage",
     "RunSummary",
     "SimulationDiverged",
     "SimulationResult",
