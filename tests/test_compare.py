@@ -242,3 +242,65 @@ def test_the_growth_sentence_quotes_the_speeds_each_exponent_was_fitted_over():
     s = f["sentences"][0]
     assert "pid grows as speed^3.00 (fitted over 2 runs, 0.5 to 1 rad/s peak joint speed)" in s, s
     assert "fl_backward as speed^2.00 (fitted over 3 runs, 0.5 to 2 rad/s peak joint speed)" in s, s
+
+
+def _needing(r, peak, V_max=40.0, at=0.2):
+    """``r`` carrying a required voltage of ``peak`` (V per joint) against ``V_max`` (the engine's keys)."""
+    import dataclasses
+
+    peak = np.asarray(peak, dtype=float)
+    req = {"peak_V": peak.tolist(), "peak_time_s": [at] * peak.size, "V_max_V": [V_max] * peak.size,
+           "peak_fraction": (peak / V_max).tolist(), "exceeds_V_max": bool(np.any(peak > V_max)),
+           "inductive": False, "points": 2001}
+    return dataclasses.replace(r, required_voltage=req)
+
+
+def test_the_voltage_limit_sentence_says_what_the_motion_needs():
+    # both families saturate at 0.5 s: "the motors cannot deliver this motion" only where the voltage that
+    # makes the plant follow it exactly exceeds V_max (it was said whenever both saturated on one sample)
+    jr = _job_result
+    base = [jr("pid", 2.0, 0.01, 0), jr("pid", 0.5, 0.5, 0.2), jr("fl_backward", 2.0, 0.001, 0),
+            jr("fl_backward", 0.5, 0.2, 0.1)]
+    below = findings([_needing(r, [30.0, 19.0 / r.move_time_s]) for r in base])   # 38 V at 0.5 s
+    assert below["both_saturate_s"] == [0.5]
+    assert not any("cannot deliver" in s for s in below["sentences"])
+    assert below["sentences"][-1] == (
+        "At a move time of 0.5 s both a PID and a feedback-linearizing controller hit the voltage limit (saturated "
+        "samples, max over joints: pid 20 %, fl_backward 10 %), but following the motion exactly on the simulated "
+        "plant needs at most 38 V on joint 2 at t = 0.2 s (95 % of its V_max = 40 V): the saturation is the "
+        "controllers' transients, not the motors' limit; the comparison declares no winner there.")
+    assert [(q["move_time_s"], q["peak_V"][1]) for q in below["required_voltage"]] == [(2.0, 9.5), (0.5, 38.0)]
+    above = findings([_needing(r, [30.0, 20.85 / r.move_time_s]) for r in base])  # 41.7 V at 0.5 s
+    assert above["sentences"][-1] == (
+        "At a move time of 0.5 s the motors cannot deliver this motion, no controller tracks it: following it "
+        "exactly on the simulated plant needs 41.7 V on joint 2 at t = 0.2 s, beyond its V_max = 40 V (pid, "
+        "fl_backward saturate); the comparison declares no winner there.")
+    # the rows compared are the same either way (the exclusion of the rows where both saturate is kept)
+    assert below["comparisons"] == above["comparisons"]
+
+
+def test_compare_runs_carry_the_voltage_the_true_plant_needs():
+    # with heavier links and a payload the simulated plant needs 40.5 V on joint 2 at 0.9 s, the controller's
+    # model 39.5 V: each run carries the true plant's requirement, which the continuous law with the true
+    # plant as its model (exact tracking) sends
+    from dfl.simulate import simulate_continuous
+
+    text = (builtin_study_path("puma560").read_text().replace("payload_kg = 0.0", "payload_kg = 2.0", 1)
+            .replace("mass_scale = 1.0", "mass_scale = 1.3", 1))
+    assert "payload_kg = 2.0" in text and "mass_scale = 1.3" in text
+    s = parse_study(text)
+    spec = check_compare_inputs(s, ["pid", "fl_backward"], [0.9])
+    res = [run_job(j) for j in make_jobs(s, spec)]
+    assert res[0].required_voltage == res[1].required_voltage is not None
+    req = res[0].required_voltage
+    true, nominal = s.simulation_plants()
+    exact = simulate_continuous(true, s.gains(), scaled_trajectory(s, 0.9), res[0].duration_s,
+                                controller_plant=true, saturate=False)
+    assert np.abs(exact.error).max() < 1e-12
+    np.testing.assert_allclose(req["peak_V"], np.abs(exact.V).max(axis=0), rtol=1e-5)
+    nominal_run = simulate_continuous(nominal, s.gains(), scaled_trajectory(s, 0.9), res[0].duration_s,
+                                      saturate=False)
+    assert np.abs(nominal_run.error).max() < 1e-12 and np.abs(nominal_run.V).max() < 40.0 < np.abs(exact.V).max()
+    assert req["exceeds_V_max"] and req["V_max_V"] == [40.0] * 6
+    f = findings(res)
+    assert f["required_voltage"] == [{"move_time_s": 0.9, **req}]

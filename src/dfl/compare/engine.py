@@ -43,7 +43,7 @@ if TYPE_CHECKING:  # annotations only: the simulation layer is imported where it
 
 __all__ = ["CONTROLLERS", "DEFAULT_CONTROLLERS", "CompareJob", "JobResult", "CompareSpec", "make_jobs",
            "run_job", "run_compare", "velocity_limits", "default_move_times", "scaled_trajectory",
-           "check_compare_inputs", "SETTLE_S"]
+           "check_compare_inputs", "required_voltage_at", "SETTLE_S"]
 
 from .controllers import CONTROLLERS, DEFAULT_CONTROLLERS
 #: Minimum hold time after the move, s (the verdict looks at the last second).
@@ -165,6 +165,11 @@ class JobResult:
         compensation's term).
     gains : dict
         The controller's gains (the PID's with their design).
+    required_voltage : dict or None
+        The armature voltage that makes the simulated (true) plant follow the motion of this move
+        time exactly (:func:`required_voltage_at`): ``peak_V``, ``peak_time_s``, ``V_max_V``,
+        ``peak_fraction`` (per joint), ``exceeds_V_max``, ``inductive``, ``points``; the same for
+        every controller at one move time. None: not computed (a result built by hand).
     t_s : ndarray, shape (k,)
     error_rad, voltage_V : ndarray, shape (k, n)
         Time series at the output points.
@@ -184,6 +189,7 @@ class JobResult:
     verdict_reason: str
     spectral_radius: float | None
     gains: dict = field(default_factory=dict)
+    required_voltage: dict | None = None
     t_s: np.ndarray | None = None
     error_rad: np.ndarray | None = None
     voltage_V: np.ndarray | None = None
@@ -198,7 +204,8 @@ class JobResult:
                "rms_error_rad": lst(self.rms_error_rad), "peak_voltage_V": lst(self.peak_voltage_V),
                "saturated_fraction": lst(self.saturated_fraction), "peak_current_A": lst(self.peak_current_A),
                "verdict": self.verdict, "verdict_reason": self.verdict_reason,
-               "spectral_radius": self.spectral_radius, "gains": self.gains, "wall_time_s": self.wall_time_s}
+               "spectral_radius": self.spectral_radius, "gains": self.gains,
+               "required_voltage": self.required_voltage, "wall_time_s": self.wall_time_s}
         if series:
             out.update(t_s=lst(self.t_s), error_rad=lst(self.error_rad), voltage_V=lst(self.voltage_V))
         return out
@@ -209,6 +216,41 @@ def _study_from(schema_json: str, base_dir: str):
     from ..study import Study, _validate_schema
 
     return Study(_validate_schema(json.loads(schema_json)), __import__("pathlib").Path(base_dir), "<compare job>")
+
+
+def _run_length(study, move_time: float) -> float:
+    """Simulated time of a run at ``move_time``: the move and a hold of at least :data:`SETTLE_S`, s."""
+    _, T0 = _base_motion(study)
+    return move_time + max(SETTLE_S, study.simulation_options().duration_s - T0)
+
+
+@functools.lru_cache(maxsize=16)
+def _required_voltage_cached(schema_json: str, base_dir: str, move_time: float):
+    """:func:`required_voltage_at` once per study and move time in a process (the same for every controller)."""
+    return required_voltage_at(_study_from(schema_json, base_dir), move_time)
+
+
+def required_voltage_at(study, move_time: float):
+    """The voltage that makes the study's simulated plant follow its motion at ``move_time`` exactly.
+
+    :func:`dfl.simulate.required.required_voltage` of the true plant
+    (:meth:`Study.simulation_plants`: with the study's mismatch, payload and Coulomb friction),
+    the :func:`scaled_trajectory` and the run's simulated time (move and hold).
+
+    Parameters
+    ----------
+    study : dfl.study.Study
+    move_time : float
+        s, > 0.
+
+    Returns
+    -------
+    dfl.simulate.required.RequiredVoltage
+    """
+    from ..simulate.required import required_voltage
+
+    plant, _ = study.simulation_plants()
+    return required_voltage(plant, scaled_trajectory(study, move_time), _run_length(study, move_time))
 
 
 def _pid_law(name, model, gains, q_nom, Ts, opts, qres):
@@ -240,9 +282,8 @@ def run_job(job: CompareJob) -> JobResult:
     opts = study.simulation_options()
     gains = study.gains()
     plant, model = study.simulation_plants(opts)
-    _, T0 = _base_motion(study)
     traj = scaled_trajectory(study, job.move_time_s)
-    duration = job.move_time_s + max(SETTLE_S, opts.duration_s - T0)
+    duration = _run_length(study, job.move_time_s)
     q_start = traj.evaluate(np.array([0.0]))[0][0]
     q_end = traj.evaluate(np.array([traj.duration]))[0][0]
     q_nom = 0.5 * (q_start + q_end)
@@ -302,7 +343,10 @@ def run_job(job: CompareJob) -> JobResult:
                      peak_speed_rad_s=_peak_speeds(traj, job.move_time_s), max_error_rad=summ.max_abs_error_rad,
                      rms_error_rad=summ.rms_error_rad, peak_voltage_V=summ.max_abs_voltage_V,
                      saturated_fraction=summ.saturated_fraction, peak_current_A=peak_cur, verdict=verdict.verdict,
-                     verdict_reason=verdict.reason, spectral_radius=rho, gains=gains_out, t_s=np.array(run.t),
+                     verdict_reason=verdict.reason, spectral_radius=rho, gains=gains_out,
+                     required_voltage=_required_voltage_cached(job.study_schema, job.base_dir,
+                                                               float(job.move_time_s)).to_dict(),
+                     t_s=np.array(run.t),
                      error_rad=np.array(run.error), voltage_V=np.array(run.V),
                      wall_time_s=_time.perf_counter() - wall0)
 

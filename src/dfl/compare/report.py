@@ -1,8 +1,10 @@
 """Tables, findings, figures and the output directory of ``dfl compare``.
 
 :func:`findings` states where the PID's error grows faster than feedback linearization's
-and by how much, and at which move times both hit the voltage limit (there no controller
-tracks, and no winner is declared). :func:`write_compare` writes ``report.md``,
+and by how much, and at which move times both hit the voltage limit (no winner is declared
+there) and why: the motors cannot deliver the motion (the voltage it needs on the simulated
+plant, :func:`dfl.compare.engine.required_voltage_at`, exceeds ``V_max``), or the saturation
+is the controllers' transients. :func:`write_compare` writes ``report.md``,
 ``compare.json``, ``table.csv`` and three figures atomically (figures without pyplot).
 """
 
@@ -68,6 +70,49 @@ def _slope(rs: list[JobResult]) -> float:
     return float(np.polyfit(x, y, 1)[0])
 
 
+def _required(rs: list[JobResult]) -> dict | None:
+    """The required voltage of a move time (:attr:`JobResult.required_voltage`), from its first run that has it."""
+    return next((r.required_voltage for r in rs if r.required_voltage is not None), None)
+
+
+def _peak_words(req: dict) -> tuple[str, str]:
+    """``("41.7 V on joint 2 at t = 0.407 s", "V_max = 40 V")`` for the joint nearest to (or beyond) its limit."""
+    j = int(np.argmax(req["peak_fraction"]))
+    return (f"{req['peak_V'][j]:.3g} V on joint {j + 1} at t = {req['peak_time_s'][j]:.3g} s",
+            f"V_max = {req['V_max_V'][j]:.3g} V")
+
+
+def _voltage_sentence(T: float, rs: list[JobResult], both: bool) -> str | None:
+    """What the voltage limit means at move time ``T`` (its runs ``rs``; ``both``: a PID and an FL run saturate).
+
+    The motors cannot deliver the motion only where the voltage that makes the simulated plant
+    follow it exactly exceeds ``V_max`` (:attr:`JobResult.required_voltage`); where both families
+    saturate on a motion that needs less, the saturation is the controllers' transients.
+    """
+    req = _required(rs)
+    sat = [r for r in rs if _saturates(r)]
+    names = ", ".join(r.controller for r in sat)
+    fractions = ", ".join(f"{r.controller} {100 * float(np.max(r.saturated_fraction)):.3g} %" for r in sat)
+    if req is not None and req["exceeds_V_max"]:
+        peak, limit = _peak_words(req)
+        who = f"{names} saturate" if sat else "no run saturates"
+        return (f"At a move time of {T:g} s the motors cannot deliver this motion, no controller tracks it: following "
+                f"it exactly on the simulated plant needs {peak}, beyond its {limit} ({who})"
+                + ("; the comparison declares no winner there." if both else "."))
+    if not both:
+        return None
+    if req is None:
+        return (f"At a move time of {T:g} s both a PID and a feedback-linearizing controller hit the voltage limit "
+                f"({names} saturate; the voltage the motion needs was not computed): the comparison declares no "
+                f"winner there.")
+    peak, limit = _peak_words(req)
+    share = 100 * float(np.max(req["peak_fraction"]))
+    return (f"At a move time of {T:g} s both a PID and a feedback-linearizing controller hit the voltage limit "
+            f"(saturated samples, max over joints: {fractions}), but following the motion exactly on the simulated "
+            f"plant needs at most {peak} ({share:.3g} % of its {limit}): the saturation is the controllers' "
+            f"transients, not the motors' limit; the comparison declares no winner there.")
+
+
 def findings(results: list[JobResult]) -> dict:
     """What the sweep shows (plain data and sentences).
 
@@ -77,7 +122,11 @@ def findings(results: list[JobResult]) -> dict:
         ``growth_exponent`` per controller (max error ~ peak speed^a, fitted over its
         non-saturating runs), ``both_saturate_s`` (move times at which some PID and some FL
         run both saturate), ``comparisons`` (per PID x FL pair and move time: the error ratio),
-        ``sentences`` (the report's statements).
+        ``required_voltage`` (per move time, longest first, where the runs carry it: the peak
+        voltage that makes the simulated plant follow the motion exactly, per joint, against
+        ``V_max``: ``move_time_s`` and the keys of :meth:`RequiredVoltage.to_dict
+        <dfl.simulate.required.RequiredVoltage.to_dict>`), ``sentences`` (the
+        report's statements).
     """
     by: dict[str, list[JobResult]] = {}
     for r in results:
@@ -126,14 +175,19 @@ def findings(results: list[JobResult]) -> dict:
                                      f"(no growth rate: its fit needs two runs that neither saturate nor grow or "
                                      f"diverge; {p} has {len(_fit_runs(by[p]))}, {f} {len(_fit_runs(by[f]))}, of "
                                      f"{len(times)} move time{'s' if len(times) != 1 else ''}).")
-    for T in sat_at:
-        names = [c for c in by for r in by[c] if r.move_time_s == T and _saturates(r)]
-        sentences.append(f"At a move time of {T:g} s both a PID and a feedback-linearizing controller hit the voltage "
-                         f"limit ({', '.join(names)} saturate): the motors cannot deliver this motion, no controller "
-                         f"tracks it, and the comparison declares no winner there.")
+    required = []
+    for T in times:
+        at = [r for c in by for r in by[c] if r.move_time_s == T]
+        req = _required(at)
+        if req is not None:
+            required.append({"move_time_s": T, **req})
+        sentence = _voltage_sentence(T, at, T in sat_at)
+        if sentence is not None:
+            sentences.append(sentence)
     if not pids or not fls:
         sentences.append("Only one family of controllers was run: nothing to compare.")
-    return {"growth_exponent": growth, "both_saturate_s": sat_at, "comparisons": comparisons, "sentences": sentences}
+    return {"growth_exponent": growth, "both_saturate_s": sat_at, "comparisons": comparisons,
+            "required_voltage": required, "sentences": sentences}
 
 
 def compare_dict(study, spec: CompareSpec, results: list[JobResult]) -> dict:
@@ -207,6 +261,17 @@ def report_markdown(study, spec: CompareSpec, results: list[JobResult]) -> str:
     lines += ["## Findings", ""] + [f"- {s}" for s in f["sentences"]] + ["", "## Runs", "", format_table(results), "",
               "Verdicts: `dfl.simulate.verdict.classify_run`, for the digital controllers also with the "
               "spectral radius of the loop on the electrically driven arm at the hold pose.", ""]
+    if f["required_voltage"]:
+        lines += ["The voltage the motion needs: the armature voltage that makes the simulated plant (with the "
+                  "study's mismatch) follow it exactly, `dfl.simulate.required_voltage` (peak over the move and "
+                  "the hold; above V_max no controller tracks the motion).", "",
+                  "| move time (s) | peak required abs V per joint (V) | largest share of V_max | where |",
+                  "|---:|---|---:|---|"]
+        for req in f["required_voltage"]:
+            j = int(np.argmax(req["peak_fraction"]))
+            lines.append(f"| {req['move_time_s']:g} | {_joints(req['peak_V'])} | "
+                         f"{100 * req['peak_fraction'][j]:.3g} % | joint {j + 1}, t = {req['peak_time_s'][j]:.3g} s |")
+        lines.append("")
     if pid is not None:
         g = pid.gains
         d = g.get("design", {})
