@@ -13,6 +13,7 @@ if TYPE_CHECKING:  # the names, for type checkers; at run time they load on firs
         check_compare_inputs,
         default_move_times,
         make_jobs,
+        required_voltage_at,
         run_compare,
         run_job,
         scaled_trajectory,
@@ -20,7 +21,8 @@ if TYPE_CHECKING:  # the names, for type checkers; at run time they load on firs
     )
 
 __all__ = ["CONTROLLERS", "DEFAULT_CONTROLLERS", "CompareJob", "CompareSpec", "JobResult", "check_compare_inputs",
-           "default_move_times", "make_jobs", "run_compare", "run_job", "scaled_trajectory", "velocity_limits"]
+           "default_move_times", "make_jobs", "required_voltage_at", "run_compare", "run_job", "scaled_trajectory",
+           "velocity_limits"]
 
 __getattr__, __dir__ = lazy_attributes(__name__, globals(), {
     "CONTROLLERS": ".controllers", "DEFAULT_CONTROLLERS": ".controllers",
