@@ -13,9 +13,10 @@ __all__ = ["gains_from_args", "simulation_options_from_args"]
 #: The discretization methods, spelled out so that building the parser does not import dfl.design
 #: (0.6 s of scipy.signal): bad input is refused in well under a second (tests/test_cli.py checks the list).
 _METHODS = ("tustin", "prewarp", "backward", "filtered_tustin")
-#: The options that only the digital loop reads: the continuous loop has no sampler, prewarping,
-#: computation delay, encoder or velocity estimate.
-_DIGITAL_ONLY = ("--Ts", "--prewarp", "--delay", "--encoder-counts", "--velocity")
+#: The fields of the run's options that ``summary.json`` records under ``"options"`` (with the method,
+#: trajectory, gains and currents), in this order.
+_RECORDED = ("Ts_s", "delay_samples", "velocity", "encoder_counts", "mass_scale", "payload_kg", "coulomb",
+             "saturate")
 
 
 def _add_simulate(sub) -> None:
@@ -33,7 +34,10 @@ def _add_simulate(sub) -> None:
                    help="quantize positions: encoder counts per motor revolution (one or per joint)")
     p.add_argument("--velocity", choices=["sampled", "backward_difference"],
                    help="velocity used by the controller: sampled, or backward difference of the encoder")
-    p.add_argument("--trajectory", metavar="CSV", help="desired trajectory file: t_s, then q_d per joint (rad)")
+    p.add_argument("--trajectory", metavar="CSV",
+                   help="desired trajectory file: a header row, then t_s and q_d per joint (rad); the cubic "
+                        "spline through it has the study's end condition trajectory.csv_bc (clamped: zero "
+                        "velocity at the ends, unless the study's trajectory is of kind csv and sets it)")
     p.add_argument("--allow-outside-limits", action="store_true",
                    help="do not refuse a trajectory (or state) outside the joint limits")
     p.add_argument("--duration", type=float, metavar="S", help="simulated time, s")
@@ -74,18 +78,22 @@ def _simulate_study(study, args):
 def _check_options_used(args, method: str) -> None:
     """Refuse an option that the run would not read (ValueError naming it), before any work.
 
-    The continuous loop reads none of :data:`_DIGITAL_ONLY`; ``--prewarp`` only the
-    prewarped Tustin (``method``: the simulated one, ``--method`` or the study's).
+    The continuous loop reads none of the options that set a field of
+    :data:`dfl.study.options.DIGITAL_ONLY_FIELDS`; ``--prewarp`` only the prewarped Tustin
+    (``method``: the simulated one, ``--method`` or the study's).
     """
-    given = [o.option for o, _ in given_overrides(args, "simulate")]
+    given = [o for o, _ in given_overrides(args, "simulate")]
     if args.method == "continuous":
-        unused = [o for o in _DIGITAL_ONLY if o in given]
+        from ..study.options import digital_only_keys
+
+        digital = digital_only_keys()
+        unused = list(dict.fromkeys(o.option for o in given if o.key in digital))
         if unused:
             raise ValueError(f"{', '.join(unused)}: the continuous loop (--method continuous) has no sampling "
                              f"period, prewarping, computation delay, encoder or velocity estimate; give "
                              f"{'it' if len(unused) == 1 else 'them'} with a digital --method "
                              f"({', '.join(_METHODS)})")
-    elif "--prewarp" in given and method != "prewarp":
+    elif "--prewarp" in (o.option for o in given) and method != "prewarp":
         source = "--method" if args.method else "the study's simulation.method"
         raise ValueError(f"--prewarp: only --method prewarp reads the prewarping frequency; the simulated method "
                          f"is {method} ({source})")
@@ -127,7 +135,7 @@ def _run_simulate(args) -> int:
     from ..report.tables import format_table
     from ..simulate import SimulationDiverged
     from ..simulate.sampled import current_report
-    from ..simulate.trajectories import check_limits, from_csv
+    from ..simulate.trajectories import check_limits
     study = _simulate_study(_load_study(args), args)
     opts, gains = study.simulation_options(), study.gains()
     continuous = args.method == "continuous"
@@ -140,7 +148,7 @@ def _run_simulate(args) -> int:
                          delay_name=names.get("simulation.delay_samples", "simulation.delay_samples"))
     trajectory = None
     if args.trajectory:
-        trajectory = from_csv(args.trajectory, study.n)
+        trajectory = study.csv_trajectory(args.trajectory)
         if study.check_joint_limits:   # --allow-outside-limits: trajectory.check_limits = false
             check_limits(trajectory, study.joint_limits, until=opts.duration_s)
     plant, model = study.simulation_plants()
@@ -189,13 +197,9 @@ def _run_simulate(args) -> int:
     if not verdict.ok:
         print(f"dfl simulate: warning: the run is {verdict.verdict}, not converged: {verdict.reason}", file=sys.stderr)
     if args.out:
-        # the continuous loop reads neither the sampling period nor the delay, quantization or velocity source
-        digital_only = {"Ts_s": opts.Ts_s, "delay_samples": opts.delay_samples, "velocity": opts.velocity,
-                        "encoder_counts": opts.encoder_counts}
-        if continuous:
-            digital_only = dict.fromkeys(digital_only)
-        extra = {"method": "continuous" if continuous else opts.method, **digital_only, "mass_scale": opts.mass_scale,
-                 "payload_kg": opts.payload_kg, "coulomb": opts.coulomb, "saturate": opts.saturate,
+        # a continuous run records the options only the digital loop reads as null (SimulationOptions.recorded)
+        extra = {"method": "continuous" if continuous else opts.method,
+                 **opts.recorded(_RECORDED, continuous=continuous),
                  "trajectory": args.trajectory or "study", "Kp": gains.Kp, "Kd": gains.Kd, "currents": currents}
         files = write_run(result, args.out, V_max=study.plant().motors.V_max, extra=extra, force=args.force,
                           command=args.command_line, verdict=verdict)

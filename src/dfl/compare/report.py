@@ -1,8 +1,10 @@
 """Tables, findings, figures and the output directory of ``dfl compare``.
 
 :func:`findings` states where the PID's error grows faster than feedback linearization's
-and by how much, and at which move times both hit the voltage limit (there no controller
-tracks, and no winner is declared). :func:`write_compare` writes ``report.md``,
+and by how much, and at which move times both hit the voltage limit (no winner is declared
+there) and why: the motors cannot deliver the motion (the voltage it needs on the simulated
+plant, :func:`dfl.compare.engine.required_voltage_at`, exceeds ``V_max``), or the saturation
+is the controllers' transients. :func:`write_compare` writes ``report.md``,
 ``compare.json``, ``table.csv`` and three figures atomically (figures without pyplot).
 """
 
@@ -82,6 +84,64 @@ def _slope(rs: list[JobResult]) -> float:
     return float(np.polyfit(x, y, 1)[0])
 
 
+def _required(rs: list[JobResult]) -> dict | None:
+    """The required voltage of a move time (:attr:`JobResult.required_voltage`), from its first run that has it."""
+    return next((r.required_voltage for r in rs if r.required_voltage is not None), None)
+
+
+def _peak_words(req: dict) -> tuple[str, str]:
+    """``("41.7 V on joint 2 at t = 0.407 s", "V_max = 40 V")`` for the joint nearest to (or beyond) its limit."""
+    j = int(np.argmax(req["peak_fraction"]))
+    return (f"{req['peak_V'][j]:.3g} V on joint {j + 1} at t = {req['peak_time_s'][j]:.3g} s",
+            f"V_max = {req['V_max_V'][j]:.3g} V")
+
+
+def _held_words(rs: list[JobResult]) -> str:
+    """``"; fl_backward still ends converged (max error 0.0075 rad), ..."`` for the runs of ``rs`` that hold the
+    motion (verdict converged or bounded), or ``""``."""
+    held = [r for r in rs if _holds(r)]
+    if not held:
+        return ""
+    return "; " + ", ".join(f"{r.controller} {'still ends ' if k == 0 else ''}{r.verdict} (max error "
+                            f"{_worst(r):.3g} rad)" for k, r in enumerate(held))
+
+
+def _voltage_sentence(T: float, rs: list[JobResult], both: bool) -> str | None:
+    """What the voltage limit means at move time ``T`` (its runs ``rs``; ``both``: a PID and an FL run saturate).
+
+    The motors cannot deliver the motion only where the voltage that makes the simulated plant
+    follow it exactly exceeds ``V_max`` (:attr:`JobResult.required_voltage`); where both families
+    saturate on a motion that needs less, the saturation is the controllers' transients. The
+    runs that still hold the motion there (verdict converged or bounded) are named with their
+    verdicts and errors: "no controller tracks it" is said only when none does.
+    """
+    req = _required(rs)
+    sat = [r for r in rs if _saturates(r)]
+    names = ", ".join(r.controller for r in sat)
+    fractions = ", ".join(f"{r.controller} {100 * float(np.max(r.saturated_fraction)):.3g} %" for r in sat)
+    held = _held_words(rs)
+    no_winner = "; the comparison declares no winner there" if both else ""
+    if req is not None and req["exceeds_V_max"]:
+        peak, limit = _peak_words(req)
+        who = f"{names} saturate" if sat else "no run saturates"
+        tracks = "no controller can follow it exactly" if held else "no controller tracks it"
+        return (f"At a move time of {T:g} s the motors cannot deliver this motion, {tracks}: following "
+                f"it exactly on the simulated plant needs {peak}, beyond its {limit} ({who}){no_winner}{held}.")
+    if not both:
+        return None
+    if req is None:
+        return (f"At a move time of {T:g} s both a PID and a feedback-linearizing controller hit the voltage limit "
+                f"({names} saturate; the voltage the motion needs was not computed): "
+                + ("the comparison declares no winner there" if held
+                   else "no controller tracks it, and the comparison declares no winner there") + f"{held}.")
+    peak, limit = _peak_words(req)
+    share = 100 * float(np.max(req["peak_fraction"]))
+    return (f"At a move time of {T:g} s both a PID and a feedback-linearizing controller hit the voltage limit "
+            f"(saturated samples, max over joints: {fractions}), but following the motion exactly on the simulated "
+            f"plant needs at most {peak} ({share:.3g} % of its {limit}): the saturation is the controllers' "
+            f"transients, not the motors' limit{no_winner}{held}.")
+
+
 def findings(results: list[JobResult]) -> dict:
     """What the sweep shows (plain data and sentences).
 
@@ -91,10 +151,14 @@ def findings(results: list[JobResult]) -> dict:
         ``growth_exponent`` per controller (max error ~ peak speed^a, fitted over its
         non-saturating runs), ``both_saturate_s`` (move times at which some PID and some FL
         run both saturate), ``comparisons`` (per PID x FL pair and move time: the error ratio),
-        ``sentences`` (the report's statements: per pair the growth rates and error ratios, the move
-        times at which one of the pair holds the motion (verdict converged or bounded) and the other
-        does not; per move time at which both families saturate, that no winner is declared there and
-        which runs, if any, still hold the motion).
+        ``required_voltage`` (per move time, longest first, where the runs carry it: the peak
+        voltage that makes the simulated plant follow the motion exactly, per joint, against
+        ``V_max``: ``move_time_s`` and the keys of :meth:`RequiredVoltage.to_dict
+        <dfl.simulate.required.RequiredVoltage.to_dict>`), ``sentences`` (the report's statements:
+        per pair the growth rates and error ratios, the move times at which one of the pair holds
+        the motion (verdict converged or bounded) and the other does not; per move time at which
+        both families saturate, or whose motion needs more than ``V_max``, what the voltage limit
+        means there and which runs, if any, still hold the motion).
     """
     by: dict[str, list[JobResult]] = {}
     for r in results:
@@ -161,21 +225,19 @@ def findings(results: list[JobResult]) -> dict:
                         and not (_saturates(rp) and _saturates(rf))]
             if clauses:
                 sentences.append(f"{p} vs {f}: " + "; ".join(clauses) + ".")
-    for T in sat_at:
-        names = [c for c in by for r in by[c] if r.move_time_s == T and _saturates(r)]
-        held = [r for c in by for r in by[c] if r.move_time_s == T and _holds(r)]
-        head = (f"At a move time of {T:g} s both a PID and a feedback-linearizing controller hit the voltage "
-                f"limit ({', '.join(names)} saturate): ")
-        if not held:
-            sentences.append(head + "the motors cannot deliver this motion, no controller tracks it, and the "
-                                    "comparison declares no winner there.")
-        else:   # at the limit, yet some runs still hold the motion: say which, and how well
-            sentences.append(head + "the drive is at its limit and the comparison declares no winner there; "
-                             + ", ".join(f"{r.controller} {'still ends ' if k == 0 else ''}{r.verdict} (max error "
-                                         f"{_worst(r):.3g} rad)" for k, r in enumerate(held)) + ".")
+    required = []
+    for T in times:
+        at = [r for c in by for r in by[c] if r.move_time_s == T]
+        req = _required(at)
+        if req is not None:
+            required.append({"move_time_s": T, **req})
+        sentence = _voltage_sentence(T, at, T in sat_at)
+        if sentence is not None:
+            sentences.append(sentence)
     if not pids or not fls:
         sentences.append("Only one family of controllers was run: nothing to compare.")
-    return {"growth_exponent": growth, "both_saturate_s": sat_at, "comparisons": comparisons, "sentences": sentences}
+    return {"growth_exponent": growth, "both_saturate_s": sat_at, "comparisons": comparisons,
+            "required_voltage": required, "sentences": sentences}
 
 
 def compare_dict(study, spec: CompareSpec, results: list[JobResult]) -> dict:
@@ -250,6 +312,17 @@ def report_markdown(study, spec: CompareSpec, results: list[JobResult]) -> str:
     lines += ["## Findings", ""] + [f"- {s}" for s in f["sentences"]] + ["", "## Runs", "", format_table(results), "",
               "Verdicts: `dfl.simulate.verdict.classify_run`, for the digital controllers also with the "
               "spectral radius of the loop on the electrically driven arm at the hold pose.", ""]
+    if f["required_voltage"]:
+        lines += ["The voltage the motion needs: the armature voltage that makes the simulated plant (with the "
+                  "study's mismatch) follow it exactly, `dfl.simulate.required_voltage` (peak over the move and "
+                  "the hold; above V_max no controller tracks the motion).", "",
+                  "| move time (s) | peak required abs V per joint (V) | largest share of V_max | where |",
+                  "|---:|---|---:|---|"]
+        for req in f["required_voltage"]:
+            j = int(np.argmax(req["peak_fraction"]))
+            lines.append(f"| {req['move_time_s']:g} | {_joints(req['peak_V'])} | "
+                         f"{100 * req['peak_fraction'][j]:.3g} % | joint {j + 1}, t = {req['peak_time_s'][j]:.3g} s |")
+        lines.append("")
     if pid is not None:
         g = pid.gains
         d = g.get("design", {})
