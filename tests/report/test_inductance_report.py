@@ -148,3 +148,42 @@ def test_check_limits_false_reaches_the_runs():
     # two integrators (the sampled-law loop, the compiled loop) at rtol 1e-10: 8e-12 apart
     assert data["runs"]["backward_without_L"]["max_error_rad"] == pytest.approx(
         ref.summary().max_abs_error_rad, rel=1e-9)
+
+
+def test_sweep_sentence_says_from_where_only_when_it_stays_unjustified():
+    """'It stops being justified from L/R = X ms on' was said of the smallest unjustified swept value even
+    when a larger one was justified again (the PUMA's stable-run error change is not monotone in L/R)."""
+    def rows(flags):
+        return [{"L_over_R_s": t, "justified": ok} for t, ok in zip((1e-4, 1e-3, 3e-3, 1e-2), flags, strict=True)]
+
+    assert ind._sweep_sentence(rows([True, False, False, False])).startswith(
+        "It stops being justified from L/R = 1 ms on (the smallest swept value where")
+    s = ind._sweep_sentence(rows([True, False, True, False]))
+    assert s.startswith("It is not justified at L/R = 1, 10 ms of the swept values") and s.endswith(
+        "justified again at 3 ms."), s
+    assert ind._sweep_sentence(rows([True] * 4)) == "It stays justified over the whole sweep (L/R up to 10 ms)."
+    # the order of the rows does not matter
+    assert ind._sweep_sentence(rows([True, False, False, False])[::-1]) == ind._sweep_sentence(
+        rows([True, False, False, False]))
+
+
+def test_radii_under_model_error_are_those_of_the_law_with_the_nominal_model():
+    """With [simulation.mismatch] the section's spectral radii are the mismatched plant's loop with the law
+    cancelling with the nominal model (they were those of a law that knows the mismatched plant)."""
+    import numpy as np
+
+    from dfl.design.discretize import discretize_pd
+    from dfl.design.drive_loop import spectral_radius_inductance
+    from dfl.report.reproduce import hold_pose
+    from dfl.study import parse_study
+
+    s = parse_study('[robot]\nbuiltin = "puma560"\n[simulation.mismatch]\nmass_scale = 1.3\npayload_kg = 2.0\n')
+    data = ind.inductance_study(s, duration=0.3, sweep=(1e-3,))
+    plant0, plantL, model, _, _ = ind._plants(s, s.simulation_options())
+    assert not np.allclose(plant0.D(np.full(6, 0.7)), model.D(np.full(6, 0.7)))
+    c = discretize_pd(s.gains(), 0.01, "tustin")
+    pose = hold_pose(s, 0.3)
+    for label, pl in (("without_L", plant0), ("with_L", plantL)):
+        ours = spectral_radius_inductance(c, pl, pose, controller_plant=model)
+        assert data["spectral_radius"]["tustin"][label] == pytest.approx(ours, rel=1e-12)
+        assert abs(ours - spectral_radius_inductance(c, pl, pose)) > 1e-3

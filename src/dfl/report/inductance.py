@@ -75,6 +75,22 @@ def _plants(study, opts):
     return plant0, plant0.with_motors(plant0.motors.replace(L=L)), model, L, source
 
 
+def _sweep_sentence(rows) -> str:
+    """Where over the swept L/R (``rows`` of :func:`inductance_study`'s sweep) the neglect is not justified."""
+    rows = sorted(rows, key=lambda r: r["L_over_R_s"])
+    bad = [r["L_over_R_s"] for r in rows if not r["justified"]]
+    if not bad:
+        return f"It stays justified over the whole sweep (L/R up to {1e3 * rows[-1]['L_over_R_s']:.3g} ms)."
+    rule = (f"a loop changes its stability verdict or the error changes by more than "
+            f"{100 * ERROR_CHANGE_LIMIT:g} %")
+    good_after = [r["L_over_R_s"] for r in rows if r["justified"] and r["L_over_R_s"] > bad[0]]
+    if not good_after:
+        return f"It stops being justified from L/R = {1e3 * bad[0]:.3g} ms on (the smallest swept value where {rule})."
+    ms = ", ".join(f"{1e3 * t:.3g}" for t in bad)
+    return (f"It is not justified at L/R = {ms} ms of the swept values (where {rule}) and justified again at "
+            f"{', '.join(f'{1e3 * t:.3g}' for t in good_after)} ms.")
+
+
 def compile_kernels(study) -> None:
     """Compile the kernels of :func:`inductance_study`'s runs, without its work.
 
@@ -142,9 +158,10 @@ def inductance_study(study, *, duration: float | None = None, sweep=SWEEP_TIME_C
             kw["derivative_filter_tau"] = study.design_values["derivative_filter_tau_s"]
         ctrls[meth] = discretize_pd(gains, **kw)
     rho = {meth: {"without_L": spectral_radius_inductance(c, plant0, pose, delay_samples=opts.delay_samples,
-                                                          velocity=opts.velocity),
+                                                          velocity=opts.velocity, controller_plant=model),
                   "with_L": spectral_radius_inductance(c, plantL, pose, delay_samples=opts.delay_samples,
-                                                       velocity=opts.velocity)} for meth, c in ctrls.items()}
+                                                       velocity=opts.velocity, controller_plant=model)}
+           for meth, c in ctrls.items()}
     runs = {}
     for meth in methods:
         for label, pl in (("without_L", plant0), ("with_L", plantL)):
@@ -161,7 +178,8 @@ def inductance_study(study, *, duration: float | None = None, sweep=SWEEP_TIME_C
     for tau in sweep:
         pl = plant0.with_motors(plant0.motors.replace(L=R * tau))
         radii = {meth: spectral_radius_inductance(c, pl, pose, delay_samples=opts.delay_samples,
-                                                  velocity=opts.velocity) for meth, c in ctrls.items()}
+                                                  velocity=opts.velocity, controller_plant=model)
+                 for meth, c in ctrls.items()}
         run, failed = _run(pl, model, ctrls[_STABLE_METHOD], traj, T, opts, study.check_joint_limits)
         err = float(np.max(run.summary().max_abs_error_rad)) if failed is None else float("inf")
         flips = [meth for meth in ctrls if (radii[meth] < 1) != (rho[meth]["without_L"] < 1)]
@@ -179,7 +197,7 @@ def inductance_study(study, *, duration: float | None = None, sweep=SWEEP_TIME_C
                 def f(tau, c=c):
                     pl = plant0.with_motors(plant0.motors.replace(L=R * tau))
                     return spectral_radius_inductance(c, pl, pose, delay_samples=opts.delay_samples,
-                                                      velocity=opts.velocity) - 1.0
+                                                      velocity=opts.velocity, controller_plant=model) - 1.0
                 crossings[meth] = float(brentq(f, max(t0, 1e-9), t1, xtol=1e-9, rtol=1e-6))
                 break
     flips_L = [meth for meth in ctrls if (rho[meth]["with_L"] < 1) != (rho[meth]["without_L"] < 1)]
@@ -196,10 +214,7 @@ def inductance_study(study, *, duration: float | None = None, sweep=SWEEP_TIME_C
     why.append(f"the {_STABLE_METHOD} run's max error changes by {100 * change_L:.3g} %")
     statement = (f"With L/R = {1e3 * tauL:.3g} ms ({source}) at Ts = {opts.Ts_s:g} s the neglect of the inductance is "
                  f"{'justified' if justified else 'not justified'}: {'; '.join(why)}. "
-                 + (f"It stops being justified from L/R = {1e3 * limit:.3g} ms on (the smallest swept value where a "
-                    f"loop changes its stability verdict or the error changes by more than "
-                    f"{100 * ERROR_CHANGE_LIMIT:g} %)." if limit is not None else
-                    f"It stays justified over the whole sweep (L/R up to {1e3 * max(sweep):.3g} ms).")
+                 + _sweep_sentence(rows)
                  + "".join(f" The {meth} loop's spectral radius crosses 1 at L/R = {1e3 * t:.3g} ms."
                            for meth, t in crossings.items()))
     return {"L_H": L.tolist(), "L_over_R_s": (L / R).tolist(), "source": source, "Ts_s": opts.Ts_s,
