@@ -148,3 +148,31 @@ def test_check_limits_false_reaches_the_runs():
     # two integrators (the sampled-law loop, the compiled loop) at rtol 1e-10: 8e-12 apart
     assert data["runs"]["backward_without_L"]["max_error_rad"] == pytest.approx(
         ref.summary().max_abs_error_rad, rel=1e-9)
+
+
+def test_radii_under_model_error_are_those_of_the_law_with_the_nominal_model():
+    """With [simulation.mismatch] the runs' law cancels with the nominal model: the section's spectral radii (and
+    the L/R sweep's) are that loop's, not the loop of a law that knows the mismatched plant (they were)."""
+    from dfl.design.discretize import discretize_pd
+    from dfl.design.drive_loop import spectral_radius_inductance
+    from dfl.report.reproduce import hold_pose
+    from dfl.study import parse_study
+
+    text = builtin_study_path("puma560").read_text().replace(
+        "[simulation.mismatch]\nmass_scale = 1.0\npayload_kg = 0.0\n",
+        "[simulation.mismatch]\nmass_scale = 1.3\npayload_kg = 2.0\n", 1)
+    s = parse_study(text)
+    plant, model = s.simulation_plants()
+    assert plant is not model and s.simulation_options().payload_kg == 2.0
+    data = ind.inductance_study(s, duration=0.03, sweep=(ind.ASSUMED_TIME_CONSTANT_S,))
+    pose = hold_pose(s, 0.03)
+    plant_L = plant.with_motors(plant.motors.replace(L=plant.motors.R * ind.ASSUMED_TIME_CONSTANT_S))
+    for meth in ("tustin", "backward"):
+        c = discretize_pd(s.gains(), 0.01, meth)
+        for label, pl in (("without_L", plant), ("with_L", plant_L)):
+            ours = spectral_radius_inductance(c, pl, pose, controller_plant=model)
+            knows = spectral_radius_inductance(c, pl, pose)
+            assert data["spectral_radius"][meth][label] == pytest.approx(ours, rel=1e-12)
+            assert abs(ours - knows) > 4e-3        # 0.0045 to 0.069 on these four loops (pose 1.8e-4 rad)
+        assert data["sweep"][0]["spectral_radius"][meth] == pytest.approx(data["spectral_radius"][meth]["with_L"],
+                                                                          rel=1e-12)

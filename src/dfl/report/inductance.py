@@ -109,7 +109,8 @@ def inductance_study(study, *, duration: float | None = None, sweep=SWEEP_TIME_C
     dict
         ``L_H``, ``L_over_R_s``, ``source`` (``"study"`` or ``"assumed"``), ``runs`` (per
         method and L: max error, peak current, verdict), ``spectral_radius`` (per method:
-        without and with L), ``sweep`` (per L/R: spectral radii and the stable run's max
+        without and with L; of the loop on the simulated plant, the law cancelling with the
+        study's model, as in the runs), ``sweep`` (per L/R: spectral radii and the stable run's max
         error), ``justified_at_study_L`` and ``limit_L_over_R_s`` (the smallest swept L/R
         where the neglect is not justified, None if none), ``stability_crossing_L_over_R_s``
         (per method whose spectral radius crosses 1 within the sweep: the L/R where it does,
@@ -141,10 +142,12 @@ def inductance_study(study, *, duration: float | None = None, sweep=SWEEP_TIME_C
         if meth == "filtered_tustin" and study.design_values.get("derivative_filter_tau_s") is not None:
             kw["derivative_filter_tau"] = study.design_values["derivative_filter_tau_s"]
         ctrls[meth] = discretize_pd(gains, **kw)
-    rho = {meth: {"without_L": spectral_radius_inductance(c, plant0, pose, delay_samples=opts.delay_samples,
-                                                          velocity=opts.velocity),
-                  "with_L": spectral_radius_inductance(c, plantL, pose, delay_samples=opts.delay_samples,
-                                                       velocity=opts.velocity)} for meth, c in ctrls.items()}
+    def radius(c, pl) -> float:
+        # the runs' law cancels with the study's model (L = 0), not with the (mismatched) plant
+        return spectral_radius_inductance(c, pl, pose, delay_samples=opts.delay_samples, velocity=opts.velocity,
+                                          controller_plant=model)
+
+    rho = {meth: {"without_L": radius(c, plant0), "with_L": radius(c, plantL)} for meth, c in ctrls.items()}
     runs = {}
     for meth in methods:
         for label, pl in (("without_L", plant0), ("with_L", plantL)):
@@ -160,8 +163,7 @@ def inductance_study(study, *, duration: float | None = None, sweep=SWEEP_TIME_C
     rows = []
     for tau in sweep:
         pl = plant0.with_motors(plant0.motors.replace(L=R * tau))
-        radii = {meth: spectral_radius_inductance(c, pl, pose, delay_samples=opts.delay_samples,
-                                                  velocity=opts.velocity) for meth, c in ctrls.items()}
+        radii = {meth: radius(c, pl) for meth, c in ctrls.items()}
         run, failed = _run(pl, model, ctrls[_STABLE_METHOD], traj, T, opts, study.check_joint_limits)
         err = float(np.max(run.summary().max_abs_error_rad)) if failed is None else float("inf")
         flips = [meth for meth in ctrls if (radii[meth] < 1) != (rho[meth]["without_L"] < 1)]
@@ -177,9 +179,7 @@ def inductance_study(study, *, duration: float | None = None, sweep=SWEEP_TIME_C
         for (t0, r0), (t1, r1) in zip(grid, grid[1:]):
             if (r0[meth] - 1.0) * (r1[meth] - 1.0) < 0:
                 def f(tau, c=c):
-                    pl = plant0.with_motors(plant0.motors.replace(L=R * tau))
-                    return spectral_radius_inductance(c, pl, pose, delay_samples=opts.delay_samples,
-                                                      velocity=opts.velocity) - 1.0
+                    return radius(c, plant0.with_motors(plant0.motors.replace(L=R * tau))) - 1.0
                 crossings[meth] = float(brentq(f, max(t0, 1e-9), t1, xtol=1e-9, rtol=1e-6))
                 break
     flips_L = [meth for meth in ctrls if (rho[meth]["with_L"] < 1) != (rho[meth]["without_L"] < 1)]
