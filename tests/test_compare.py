@@ -403,3 +403,20 @@ def test_fl_radius_under_model_error_is_that_of_the_law_with_the_nominal_model()
     knows = analyze_drive_loop(ctrl, plant, q_end).max_pole_magnitude
     assert r.spectral_radius == pytest.approx(ours, rel=1e-12)
     assert abs(ours - knows) > 1e-3
+
+
+def test_findings_quote_no_ratio_of_a_nan_or_zero_error():
+    """A run whose max error is NaN (a diverged run's partial result) or an FL error of 0: the pair's sentence quotes
+    the ratio at a move time where it is a number ('nanx' and 'infx' were printed); the diverged run is still said."""
+    jr = _job_result
+    nan = float("nan")
+    f = findings([jr("pid", 2.0, 0.01, 0), jr("pid", 1.0, nan, 0, "diverged"),
+                  jr("fl_backward", 2.0, 0.001, 0), jr("fl_backward", 1.0, 0.004, 0)])
+    text = " ".join(f["sentences"])
+    assert "nan" not in text and "inf" not in text, text
+    assert f["sentences"][0].startswith("pid vs fl_backward: pid's error is 10x fl_backward's at 2 s"), f["sentences"]
+    assert "at 1 s pid is diverged while fl_backward is bounded (max error 0.004 rad)" in f["sentences"][1]
+    f = findings([jr("pid", 2.0, 0.01, 0), jr("pid", 1.0, 0.08, 0),
+                  jr("fl_backward", 2.0, 0.0, 0, "converged"), jr("fl_backward", 1.0, 0.004, 0)])
+    text = " ".join(f["sentences"])
+    assert "inf" not in text and "pid's error is 20x fl_backward's at 1 s" in text, text

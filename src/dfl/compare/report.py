@@ -55,8 +55,8 @@ def _holds(r: JobResult) -> bool:
 
 
 def _fit_runs(rs: list[JobResult]) -> list[JobResult]:
-    """The runs a growth exponent is fitted over: no saturation, verdict converged or bounded, an error > 0."""
-    return [r for r in rs if not _saturates(r) and _holds(r) and _worst(r) > 0]
+    """The runs a growth exponent is fitted over: no saturation, verdict converged or bounded, a finite error > 0."""
+    return [r for r in rs if not _saturates(r) and _holds(r) and 0 < _worst(r) < math.inf]
 
 
 def _one_fails(failed: JobResult, held: JobResult, fl_fails: bool) -> str:
@@ -121,7 +121,9 @@ def findings(results: list[JobResult]) -> dict:
                 rows.append({"move_time_s": rp.move_time_s, "peak_speed_rad_s": _speed(rp), "pid_error_rad": _worst(rp),
                              "fl_error_rad": _worst(rf), "ratio": ratio, "both_saturate": both, "fl_works": ok_f})
             comparisons.append({"pid": p, "fl": f, "rows": rows})
-            usable = [row for row in rows if not row["both_saturate"] and row["fl_works"]]
+            # the rows whose ratio is quoted: a number (not a NaN error, nor an FL error of 0)
+            usable = [row for row in rows
+                      if not row["both_saturate"] and row["fl_works"] and math.isfinite(row["ratio"])]
             # a FL run that fails where the PID does not saturate too: the law's failure, not the drive's
             fl_fails = [pair for pair, row in zip(pairs, rows, strict=True)
                         if not row["fl_works"] and not row["both_saturate"]]
