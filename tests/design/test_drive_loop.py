@@ -477,3 +477,49 @@ def test_controller_plant_that_is_the_plant_changes_nothing():
     assert np.array_equal(a, b)
     # the copy goes through the general (inductance-form) matrix: equal to round-off (4e-14 measured there)
     assert np.abs(a - d).max() < 1e-12
+
+
+def test_mismatched_loop_with_currents_delay_and_backward_difference_equals_simulate_digital():
+    """Delay 1, backward-difference velocity, motors with L/R = 1 ms, the law's model the nominal PUMA 560 while
+    the plant's km, kb, R, Jm, bm differ, gravity on: at a pose where gravity's torque vanishes (an equilibrium of
+    the mismatched loop; its stiffness does not vanish) the central-difference response of simulate_digital itself
+    over k = 1..10 samples from a perturbed x0 is A^k s0, s0 the state its start implies (the held command of zero
+    error at x0, the steady currents of that voltage, q_{-1} such that the first estimate is qd0)."""
+    import scipy.optimize
+
+    from dfl.design.drive_loop import _gravity_stiffness, drive_loop_matrix_inductance
+    from dfl.simulate import mismatched_plant, quintic, simulate_digital
+
+    m = PLANT.motors
+    model = PLANT.with_motors(m.replace(L=np.asarray(m.R) * 1e-3))
+    plant = mismatched_plant(model, motor_scale={"km": 0.9, "kb": 1.1, "R": 1.1, "Jm": 1.1, "bm": 1.5})
+    sol = scipy.optimize.least_squares(lambda x: plant.arm.gravity(np.r_[0.7, x, 0.7]), [-1.5, 1.5, 0.7, 0.7],
+                                       xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    pose = np.r_[0.7, sol.x, 0.7]
+    assert np.abs(plant.arm.gravity(pose)).max() < 1e-10 and np.abs(_gravity_stiffness(plant, pose)).max() > 20
+    c = discretize_pd(lqr_gains(), 0.01, method="backward")
+    n, Ts, kw = 6, c.Ts, {"delay_samples": 1, "velocity": "backward_difference"}
+    A, nL = drive_loop_matrix_inductance(c, plant, pose, controller_plant=model, **kw)
+    knows, _ = drive_loop_matrix_inductance(c, plant, pose, **kw)
+    Np, mc = 2 * n + nL, A.shape[0] - 2 * n - nL - 4 * n
+    rng = np.random.default_rng(7)
+    dq, dqd = rng.normal(size=n) * 1e-5, rng.normal(size=n) * 1e-4
+    # the linear state simulate_digital starts from: (q, qd, i, compensator, held (v, qd, q), q_{-1})
+    ginv, Bm, Gm = 1 / model.motors.voltage_gain, model.motors.reflected_damping, _gravity_stiffness(model, pose)
+    pm = plant.motors
+    s0 = np.concatenate([dq, dqd, (ginv * (Bm * dqd + Gm @ dq) - pm.kb / pm.r * dqd) / pm.R, np.zeros(mc),
+                         np.zeros(n), dqd, dq, dq - Ts * dqd])
+    K = 10
+    runs = [simulate_digital(plant, c, None, quintic(pose, pose, 1.0), K * Ts, controller_plant=model,
+                             x0=np.r_[pose + sg * dq, sg * dqd], rtol=1e-13, atol=1e-15, check_joint_limits=False,
+                             saturate=False, **kw) for sg in (1, -1)]
+    cur = [np.asarray(r.metadata["current_A"]) for r in runs]
+    worst = off = 0.0
+    for k in range(1, K + 1):
+        ref = np.concatenate([runs[0].q[k] - runs[1].q[k], runs[0].qd[k] - runs[1].qd[k], cur[0][k] - cur[1][k]]) / 2
+        scale = np.abs(ref).max()
+        worst = max(worst, np.abs((np.linalg.matrix_power(A, k) @ s0)[:Np] - ref).max() / scale)
+        off = max(off, np.abs((np.linalg.matrix_power(knows, k) @ s0)[:Np] - ref).max() / scale)
+    # 2.4e-10 measured (the integrator at rtol 1e-13, the differences' own error); the law that knows the plant: 0.83
+    assert worst < 1e-8
+    assert off > 5e-2
