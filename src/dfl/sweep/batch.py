@@ -365,7 +365,8 @@ def run_spectral_radius(cfg: _Config, fast: dict) -> float:
     try:
         plant = mismatched_plant(case.base, mass_scale=vals["mass_scale"], payload_kg=vals["payload_kg"],
                                  payload_com=vals["payload_com_m"],
-                                 motor_scale={name: vals[key] for key, name in _MOTOR_KEYS})
+                                 motor_scale={name: vals[key] for key, name in _MOTOR_KEYS},
+                                 name="sweep run")   # (mismatched_plant's own label formats every array: 0.3 ms)
         rho = case.law.spectral_radius(plant)
     except np.linalg.LinAlgError:
         return math.nan
