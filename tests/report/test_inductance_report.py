@@ -168,22 +168,28 @@ def test_sweep_sentence_says_from_where_only_when_it_stays_unjustified():
 
 
 def test_radii_under_model_error_are_those_of_the_law_with_the_nominal_model():
-    """With [simulation.mismatch] the section's spectral radii are the mismatched plant's loop with the law
-    cancelling with the nominal model (they were those of a law that knows the mismatched plant)."""
-    import numpy as np
-
+    """With [simulation.mismatch] the runs' law cancels with the nominal model: the section's spectral radii (and
+    the L/R sweep's) are that loop's, not the loop of a law that knows the mismatched plant (they were)."""
     from dfl.design.discretize import discretize_pd
     from dfl.design.drive_loop import spectral_radius_inductance
     from dfl.report.reproduce import hold_pose
     from dfl.study import parse_study
 
-    s = parse_study('[robot]\nbuiltin = "puma560"\n[simulation.mismatch]\nmass_scale = 1.3\npayload_kg = 2.0\n')
-    data = ind.inductance_study(s, duration=0.3, sweep=(1e-3,))
-    plant0, plantL, model, _, _ = ind._plants(s, s.simulation_options())
-    assert not np.allclose(plant0.D(np.full(6, 0.7)), model.D(np.full(6, 0.7)))
-    c = discretize_pd(s.gains(), 0.01, "tustin")
-    pose = hold_pose(s, 0.3)
-    for label, pl in (("without_L", plant0), ("with_L", plantL)):
-        ours = spectral_radius_inductance(c, pl, pose, controller_plant=model)
-        assert data["spectral_radius"]["tustin"][label] == pytest.approx(ours, rel=1e-12)
-        assert abs(ours - spectral_radius_inductance(c, pl, pose)) > 1e-3
+    text = builtin_study_path("puma560").read_text().replace(
+        "[simulation.mismatch]\nmass_scale = 1.0\npayload_kg = 0.0\n",
+        "[simulation.mismatch]\nmass_scale = 1.3\npayload_kg = 2.0\n", 1)
+    s = parse_study(text)
+    plant, model = s.simulation_plants()
+    assert plant is not model and s.simulation_options().payload_kg == 2.0
+    data = ind.inductance_study(s, duration=0.03, sweep=(ind.ASSUMED_TIME_CONSTANT_S,))
+    pose = hold_pose(s, 0.03)
+    plant_L = plant.with_motors(plant.motors.replace(L=plant.motors.R * ind.ASSUMED_TIME_CONSTANT_S))
+    for meth in ("tustin", "backward"):
+        c = discretize_pd(s.gains(), 0.01, meth)
+        for label, pl in (("without_L", plant), ("with_L", plant_L)):
+            ours = spectral_radius_inductance(c, pl, pose, controller_plant=model)
+            knows = spectral_radius_inductance(c, pl, pose)
+            assert data["spectral_radius"][meth][label] == pytest.approx(ours, rel=1e-12)
+            assert abs(ours - knows) > 4e-3        # 0.0045 to 0.069 on these four loops (pose 1.8e-4 rad)
+        assert data["sweep"][0]["spectral_radius"][meth] == pytest.approx(data["spectral_radius"][meth]["with_L"],
+                                                                          rel=1e-12)
