@@ -434,7 +434,7 @@ def test_the_voltage_limit_sentence_says_what_the_motion_needs():
     above = findings([_needing(r, [30.0, 20.85 / r.move_time_s]) for r in base])  # 41.7 V at 0.5 s
     assert above["sentences"][-1] == (
         "At a move time of 0.5 s the motors cannot deliver this motion, no controller tracks it: following it "
-        "exactly on the simulated plant needs 41.7 V on joint 2 at t = 0.2 s, beyond its V_max = 40 V (pid, "
+        "exactly on the simulated plant needs 41.7 V on joint 2 at t = 0.2 s, beyond its V_max = 40 V (pid and "
         "fl_backward saturate); the comparison declares no winner there.")
     # the rows compared are the same either way (the exclusion of the rows where both saturate is kept)
     assert below["comparisons"] == above["comparisons"]
@@ -482,3 +482,17 @@ def test_findings_quote_no_ratio_of_a_nan_or_zero_error():
                   jr("fl_backward", 2.0, 0.0, 0, "converged"), jr("fl_backward", 1.0, 0.004, 0)])
     text = " ".join(f["sentences"])
     assert "inf" not in text and "pid's error is 20x fl_backward's at 1 s" in text, text
+
+
+def test_the_no_winner_clause_names_the_saturating_pair_when_other_runs_are_compared():
+    """At 0.5 s pid and fl_backward saturate but fl_continuous does not: 'no winner there' contradicted the pid vs
+    fl_continuous sentence, which quotes the ratio at 0.5 s; the clause now names the pair it is about."""
+    jr = _job_result
+    f = findings([jr("pid", 2.0, 0.01, 0), jr("pid", 0.5, 0.4, 0.2), jr("fl_backward", 2.0, 0.001, 0),
+                  jr("fl_backward", 0.5, 0.2, 0.1), jr("fl_continuous", 2.0, 0.001, 0),
+                  jr("fl_continuous", 0.5, 0.01, 0)])
+    sat = [s for s in f["sentences"] if s.startswith("At a move time of 0.5 s")]
+    assert len(sat) == 1 and "no winner there between pid and fl_backward" in sat[0], sat
+    assert "(pid and fl_backward saturate;" in sat[0], sat
+    pair = [s for s in f["sentences"] if s.startswith("pid vs fl_continuous")]
+    assert len(pair) == 1 and "40x fl_continuous's at 0.5 s" in pair[0], f["sentences"]

@@ -96,6 +96,11 @@ def _peak_words(req: dict) -> tuple[str, str]:
             f"V_max = {req['V_max_V'][j]:.3g} V")
 
 
+def _and(names: list[str]) -> str:
+    """``"a"``, ``"a and b"``, ``"a, b and c"``."""
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+
+
 def _held_words(rs: list[JobResult]) -> str:
     """``"; fl_backward still ends converged (max error 0.0075 rad), ..."`` for the runs of ``rs`` that hold the
     motion (verdict converged or bounded), or ``""``."""
@@ -117,13 +122,18 @@ def _voltage_sentence(T: float, rs: list[JobResult], both: bool) -> str | None:
     """
     req = _required(rs)
     sat = [r for r in rs if _saturates(r)]
-    names = ", ".join(r.controller for r in sat)
+    names = _and([r.controller for r in sat]) if sat else ""
     fractions = ", ".join(f"{r.controller} {100 * float(np.max(r.saturated_fraction)):.3g} %" for r in sat)
     held = _held_words(rs)
-    no_winner = "; the comparison declares no winner there" if both else ""
+    # the runs that do not saturate there are still compared (the pair sentences): name the ones that are not
+    between = ("" if not both or len(sat) == len(rs) else
+               f" between {_and([r.controller for r in sat if _is_pid(r.controller)])} and "
+               f"{_and([r.controller for r in sat if _is_fl(r.controller)])}")
+    no_winner = f"; the comparison declares no winner there{between}" if both else ""
+    verb = "saturates" if len(sat) == 1 else "saturate"
     if req is not None and req["exceeds_V_max"]:
         peak, limit = _peak_words(req)
-        who = f"{names} saturate" if sat else "no run saturates"
+        who = f"{names} {verb}" if sat else "no run saturates"
         tracks = "no controller can follow it exactly" if held else "no controller tracks it"
         return (f"At a move time of {T:g} s the motors cannot deliver this motion, {tracks}: following "
                 f"it exactly on the simulated plant needs {peak}, beyond its {limit} ({who}){no_winner}{held}.")
@@ -131,9 +141,9 @@ def _voltage_sentence(T: float, rs: list[JobResult], both: bool) -> str | None:
         return None
     if req is None:
         return (f"At a move time of {T:g} s both a PID and a feedback-linearizing controller hit the voltage limit "
-                f"({names} saturate; the voltage the motion needs was not computed): "
-                + ("the comparison declares no winner there" if held
-                   else "no controller tracks it, and the comparison declares no winner there") + f"{held}.")
+                f"({names} {verb}; the voltage the motion needs was not computed): "
+                + (f"the comparison declares no winner there{between}" if held
+                   else f"no controller tracks it, and the comparison declares no winner there{between}") + f"{held}.")
     peak, limit = _peak_words(req)
     share = 100 * float(np.max(req["peak_fraction"]))
     return (f"At a move time of {T:g} s both a PID and a feedback-linearizing controller hit the voltage limit "
