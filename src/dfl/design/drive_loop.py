@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg
@@ -30,7 +31,7 @@ import scipy.linalg
 from .._validation import as_vector
 from .discretize import DiscreteController
 
-__all__ = ["DriveLoopAnalysis", "DriveLoopLaw", "analyze_drive_loop", "drive_loop_matrix",
+__all__ = ["DriveLoopAnalysis", "DriveLoopLaw", "RestLinearization", "analyze_drive_loop", "drive_loop_matrix",
            "drive_loop_matrix_inductance", "spectral_radius_inductance", "pid_loop_matrix"]
 
 VELOCITY_SOURCES = ("sampled", "backward_difference")
@@ -453,10 +454,13 @@ class DriveLoopLaw:
         n = self.pose.shape[0]
         if plant.n != n:
             raise ValueError(f"the law has {n} joints but the plant has {plant.n}")
-        q = self.pose
+        return self.matrix_at(RestLinearization.of(plant, self.pose, include_gravity=self.include_gravity))
+
+    def matrix_at(self, plant_at_rest: RestLinearization) -> tuple[np.ndarray, int]:
+        """:meth:`matrix` of a plant given by its :class:`RestLinearization` at the law's pose."""
+        n = self.pose.shape[0]
         Ts = float(self.controller.Ts)
-        G = _gravity_stiffness(plant, q) if self.include_gravity else np.zeros((n, n))
-        A, Bv, nL = _plant_voltage_model(plant, q, self.include_gravity, G=G)
+        A, Bv, nL = _voltage_model(plant_at_rest)
         Np = A.shape[0]
         big = np.zeros((Np + 3 * n, Np + 3 * n))
         big[:Np, :Np] = A
@@ -468,8 +472,10 @@ class DriveLoopLaw:
                                    self.compensator_blocks), nL
 
     def spectral_radius(self, plant) -> float:
-        """Largest closed-loop pole magnitude of :meth:`matrix` on ``plant``."""
-        return float(np.max(np.abs(np.linalg.eigvals(self.matrix(plant)[0]))))
+        """Largest closed-loop pole magnitude of :meth:`matrix` on ``plant`` (a Plant or a
+        :class:`RestLinearization` at the law's pose)."""
+        Acl = (self.matrix_at(plant) if isinstance(plant, RestLinearization) else self.matrix(plant))[0]
+        return float(np.max(np.abs(np.linalg.eigvals(Acl))))
 
 
 def spectral_radius_inductance(controller, plant, pose, *, delay_samples: int = 0, velocity: str = "sampled",
@@ -487,9 +493,55 @@ def _is_mismatched(plant, controller_plant) -> bool:
 
 def _gravity_stiffness(plant, q) -> np.ndarray:
     """``dg/dq`` at ``q`` (n, n), N m/rad, by central differences with a step of 1e-6 rad."""
+    return central_gravity_stiffness(plant.arm.gravity, q)
+
+
+def central_gravity_stiffness(gravity, q) -> np.ndarray:
+    """``dg/dq`` at ``q`` (n, n), N m/rad, of the gravity torques ``gravity(q)`` (N m), by central
+    differences with a step of 1e-6 rad (truncation ~1e-12 relative, rounding ~1e-10)."""
     h = 1e-6
-    return np.column_stack([(plant.arm.gravity(q + h * e) - plant.arm.gravity(q - h * e)) / (2 * h)
-                            for e in np.eye(plant.n)])
+    return np.column_stack([(gravity(q + h * e) - gravity(q - h * e)) / (2 * h) for e in np.eye(q.shape[0])])
+
+
+class RestLinearization(NamedTuple):
+    """What the drive-loop analysis reads of a simulated plant linearized at rest at a pose.
+
+    Attributes
+    ----------
+    inertia : ndarray, shape (n, n)
+        ``D(q*)`` with the rotors' reflected inertia, kg*m^2.
+    gravity_stiffness : ndarray, shape (n, n)
+        ``dg/dq (q*)``, N*m/rad (zero without gravity).
+    km, kb : ndarray, shape (n,)
+        Torque constant N*m/A and back-EMF constant V*s/rad.
+    bm : ndarray, shape (n,)
+        Motor viscous friction, N*m*s/rad (motor side).
+    r : ndarray, shape (n,)
+        Gear ratio (joint speed / motor speed).
+    R : ndarray, shape (n,)
+        Armature resistance, ohm.
+    L : ndarray, shape (n,)
+        Armature inductance, H.
+    """
+
+    inertia: np.ndarray
+    gravity_stiffness: np.ndarray
+    km: np.ndarray
+    kb: np.ndarray
+    bm: np.ndarray
+    r: np.ndarray
+    R: np.ndarray
+    L: np.ndarray
+
+    @classmethod
+    def of(cls, plant, pose, *, include_gravity: bool = True, G=None) -> "RestLinearization":
+        """The plant's at ``pose`` (rad); ``G``: its gravity stiffness when the caller has it."""
+        n = plant.n
+        q = as_vector("pose", pose, n)
+        if G is None:
+            G = _gravity_stiffness(plant, q) if include_gravity else np.zeros((n, n))
+        m = plant.motors
+        return cls(plant.D(q), G, m.km, m.kb, m.bm, m.r, np.asarray(m.R, float), np.asarray(m.L, float))
 
 
 def _plant_voltage_model(plant, pose, include_gravity: bool = True, G=None):
@@ -499,14 +551,16 @@ def _plant_voltage_model(plant, pose, include_gravity: bool = True, G=None):
     of the joints with ``L > 0``), about the equilibrium that holds the pose. ``G``: the
     gravity stiffness at the pose when the caller has it (:func:`_gravity_stiffness`).
     """
-    n = plant.n
-    q = as_vector("pose", pose, n)
-    m = plant.motors
-    Dinv = np.linalg.inv(plant.D(q))
-    if G is None:
-        G = _gravity_stiffness(plant, q) if include_gravity else np.zeros((n, n))
-    kmr, kbr, bmr = m.km / m.r, m.kb / m.r, m.bm / m.r**2
-    Lh, R = np.asarray(m.L, float), np.asarray(m.R, float)
+    return _voltage_model(RestLinearization.of(plant, pose, include_gravity=include_gravity, G=G))
+
+
+def _voltage_model(lin: RestLinearization):
+    """:func:`_plant_voltage_model` of a :class:`RestLinearization`."""
+    n = lin.inertia.shape[0]
+    Dinv = np.linalg.inv(lin.inertia)
+    G = lin.gravity_stiffness
+    kmr, kbr, bmr = lin.km / lin.r, lin.kb / lin.r, lin.bm / lin.r**2
+    Lh, R = lin.L, lin.R
     has = Lh > 0
     idx = np.flatnonzero(has)
     nL = idx.size

@@ -140,6 +140,12 @@ def _check_urdf_inertials(root, path) -> None:
         check_inertia_tensor(where, m, com, I)
 
 
+def symmetric_mass_matrix(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
+    """``M(q)`` (n, n), kg*m^2, of a pinocchio model: its CRBA's upper triangle, mirrored."""
+    M = pin.crba(model, data, q).copy()
+    return np.triu(M) + np.triu(M, 1).T
+
+
 def _checked_limits(joint_limits, n: int) -> np.ndarray:
     """``joint_limits`` as a float array of shape (n, 2) with lower < upper in every row, rad."""
     limits = np.asarray(joint_limits, dtype=float)
@@ -442,8 +448,7 @@ class Arm:
     # ------------------------------------------------------------------ dynamics
     def mass_matrix(self, q) -> np.ndarray:
         """Joint-space inertia matrix ``M(q)`` (the paper's ``A(q)``), kg*m^2, shape (n, n)."""
-        M = pin.crba(self.model, self.data, self._q(q)).copy()
-        return np.triu(M) + np.triu(M, 1).T
+        return symmetric_mass_matrix(self.model, self.data, self._q(q))
 
     def gravity(self, q) -> np.ndarray:
         """Gravity torques ``g(q)``, N*m, shape (n,)."""

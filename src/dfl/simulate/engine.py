@@ -126,6 +126,25 @@ def payload_placement(arm):
     return pin.SE3.Identity()
 
 
+def mismatch_inertias(model, mass_scale, payload_kg: float, payload_com, placement) -> list:
+    """The links' inertias (``pinocchio.Inertia``, joints 1..n) of :func:`mismatched_plant`.
+
+    Each link's mass and rotational inertia times ``mass_scale`` (n,), its centre of mass
+    unchanged; with ``payload_kg > 0`` a point mass at ``payload_com`` (m, in the last link's
+    frame, which sits at ``placement`` in its joint's frame) added to the last link. Validated
+    values: see :func:`mismatched_plant`.
+    """
+    import pinocchio as pin
+
+    out = []
+    for j in range(1, model.njoints):
+        I = model.inertias[j]
+        out.append(pin.Inertia(I.mass * mass_scale[j - 1], np.array(I.lever), np.array(I.inertia) * mass_scale[j - 1]))
+    if payload_kg > 0:
+        out[-1] = out[-1] + placement.act(pin.Inertia(payload_kg, np.asarray(payload_com, float), np.zeros((3, 3))))
+    return out
+
+
 def mismatched_plant(plant: Plant, *, mass_scale=1.0, payload_kg: float = 0.0, payload_com=(0.0, 0.0, 0.0),
                      motor_scale: dict | None = None, name: str | None = None) -> Plant:
     """A perturbed copy of ``plant`` (for model-mismatch studies).
@@ -163,13 +182,8 @@ def mismatched_plant(plant: Plant, *, mass_scale=1.0, payload_kg: float = 0.0, p
     mp = check_scalar("payload_kg", payload_kg, lower=0.0, strict=False, unit="kg")
     com = as_vector("payload_com", payload_com, 3)
     model = pin.Model(plant.arm.model)
-    for j in range(1, model.njoints):
-        I = model.inertias[j]
-        model.inertias[j] = pin.Inertia(I.mass * s[j - 1], np.array(I.lever), np.array(I.inertia) * s[j - 1])
-    if mp > 0:
-        last = model.njoints - 1
-        placement = payload_placement(plant.arm)
-        model.inertias[last] = model.inertias[last] + placement.act(pin.Inertia(mp, com, np.zeros((3, 3))))
+    for j, inertia in enumerate(mismatch_inertias(plant.arm.model, s, mp, com, payload_placement(plant.arm)), 1):
+        model.inertias[j] = inertia
     arm = Arm(model, name=plant.arm.name, joint_limits=plant.joint_limits, link_frame_ids=plant.arm.link_frame_ids)
     motors = plant.motors
     if motor_scale:

@@ -264,6 +264,8 @@ def prepare_config(ctx: SweepContext, config: dict) -> _Config:
 
 def _build_config(ctx: SweepContext, config: dict) -> _Config:
     from ..control.laws import DigitalComputedTorqueLaw, encoder_resolution
+    import pinocchio as pin
+
     from ..design.drive_loop import DriveLoopLaw
     from ..models.compiled import _rotation_from_z
     from ..report.reproduce import hold_pose
@@ -300,8 +302,10 @@ def _build_config(ctx: SweepContext, config: dict) -> _Config:
     placement = payload_placement(base.arm)
     Q_last = _rotation_from_z(params.axis[-1])
     pose = hold_pose(study)
+    workspace = pin.Model(base.arm.model)    # the runs' inertias are set in this copy (never handed out)
     drive_loop = _DriveLoopCase(DriveLoopLaw.of(controller, model, pose, delay_samples=opts.delay_samples,
-                                                velocity=opts.velocity), base)
+                                                velocity=opts.velocity), base, workspace, workspace.createData(),
+                                placement)
     q_d_out, _, _ = traj.evaluate(np.append(t_samples, T))
     loop = DigitalLoop(
         n_samples=K, Ts=Ts, t_end=T, model=controller_model(model),
@@ -331,11 +335,15 @@ def _build_config(ctx: SweepContext, config: dict) -> _Config:
 
 
 class _DriveLoopCase(NamedTuple):
-    """What the drive-loop analysis of a configuration's runs shares: the law's side, and the
-    simulated plant before a run's mismatch."""
+    """What the drive-loop analysis of a configuration's runs shares: the law's side, the
+    simulated plant before a run's mismatch, a pinocchio model and data that take each run's
+    link inertias, and where a payload sits on the last link."""
 
     law: object
     base: object
+    model: object
+    data: object
+    placement: object
 
 
 def _mismatch_values(cfg: _Config, fast: dict) -> dict:
@@ -358,16 +366,30 @@ def run_spectral_radius(cfg: _Config, fast: dict) -> float:
     :class:`~dfl.design.drive_loop.DriveLoopLaw`); nan when the linearization is singular or
     not finite (then the time series alone decides the verdict).
     """
-    from ..simulate import mismatched_plant
+    import pinocchio as pin
+
+    from ..design.drive_loop import RestLinearization, central_gravity_stiffness
+    from ..models.arm import symmetric_mass_matrix
+    from ..simulate.engine import mismatch_inertias
 
     case = cfg.arrays["drive_loop"]
     vals = _mismatch_values(cfg, fast)
+    n = cfg.n
+    model, data, q = case.model, case.data, case.law.pose
+    # the plant mismatched_plant builds, by its rules (mismatch_inertias, motor constants times their
+    # factors), without building a Plant: the same numbers, a third of the cost
+    for j, inertia in enumerate(mismatch_inertias(case.base.arm.model, _per_joint(vals["mass_scale"], n),
+                                                  float(vals["payload_kg"]), vals["payload_com_m"], case.placement), 1):
+        model.inertias[j] = inertia
+    m = case.base.motors
+    scaled = {name: np.asarray(getattr(m, name)) * _per_joint(vals[key], n) for key, name in _MOTOR_KEYS}
     try:
-        plant = mismatched_plant(case.base, mass_scale=vals["mass_scale"], payload_kg=vals["payload_kg"],
-                                 payload_com=vals["payload_com_m"],
-                                 motor_scale={name: vals[key] for key, name in _MOTOR_KEYS},
-                                 name="sweep run")   # (mismatched_plant's own label formats every array: 0.3 ms)
-        rho = case.law.spectral_radius(plant)
+        D = symmetric_mass_matrix(model, data, q) + np.diag(scaled["Jm"] / m.r**2)
+        G = (central_gravity_stiffness(lambda x: pin.computeGeneralizedGravity(model, data, x).copy(), q)
+             if case.law.include_gravity else np.zeros((n, n)))
+        rest = RestLinearization(D, G, scaled["km"], scaled["kb"], scaled["bm"], m.r, np.asarray(scaled["R"], float),
+                                 np.asarray(m.L, float))
+        rho = case.law.spectral_radius(rest)
     except np.linalg.LinAlgError:
         return math.nan
     return rho if math.isfinite(rho) else math.nan
