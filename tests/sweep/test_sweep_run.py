@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
-from sweep_studies import PLANAR2, SMALL, sweep_study
+from sweep_studies import PLANAR2, PUMA, SMALL, sweep_study
 
 from dfl.design.drive_loop import analyze_drive_loop
 from dfl.report.reproduce import hold_pose
@@ -219,3 +219,40 @@ def test_cli_ctrl_c_then_resume(tmp_path, capsys, monkeypatch, reference):
     assert main(args + ["--resume"]) == 0
     assert "8 run now" in capsys.readouterr().out
     pd.testing.assert_frame_equal(reference[1], pd.read_parquet(out / "runs.parquet"), check_exact=True)
+
+
+@pytest.mark.parametrize("base", [PUMA, PLANAR2])
+def test_run_radius_is_that_of_the_mismatched_plant(base):
+    """run_spectral_radius builds no Plant (it sets the run's inertias in a pinocchio copy): its radius is the
+    one of the law on mismatched_plant's plant, to the last bit, for every mismatch key, per joint and scalar."""
+    import numpy as np
+
+    from dfl.simulate import mismatched_plant
+    from dfl.sweep import batch
+    from dfl.sweep.runner import sweep_context
+
+    study = sweep_study('[sweep]\n[sweep.grid]\n"simulation.mismatch.payload_kg" = [0.0]\n', base=base,
+                        duration_s=None)
+    cfg = batch.prepare_config(sweep_context(study, plan_sweep(study)), {})
+    assert cfg.error is None, cfg.error
+    n = study.n
+    rng = np.random.default_rng(3)
+    M = "simulation.mismatch."
+    cases = [{}, {M + "mass_scale": list(rng.uniform(0.8, 1.2, n))}, {M + "payload_kg": 3.0},
+             {M + "payload_kg": 2.0, M + "payload_com_m": [0.01, -0.02, 0.05]},
+             {**{M + k: list(rng.uniform(0.8, 1.2, n)) for k in ("Jm_scale", "bm_scale", "km_scale", "kb_scale",
+                                                                  "R_scale")}},
+             {M + "mass_scale": 1.1, M + "payload_kg": 1.0, M + "km_scale": 0.9, M + "R_scale": 1.2}]
+    case = cfg.arrays["drive_loop"]
+    radii = []
+    for fast in cases:
+        vals = batch._mismatch_values(cfg, fast)
+        plant = mismatched_plant(case.base, mass_scale=vals["mass_scale"], payload_kg=vals["payload_kg"],
+                                 payload_com=vals["payload_com_m"],
+                                 motor_scale={name: vals[key] for key, name in batch._MOTOR_KEYS})
+        rho = batch.run_spectral_radius(cfg, fast)
+        assert rho == case.law.spectral_radius(plant), fast
+        radii.append(rho)
+    assert len(set(radii)) == len(radii)          # every mismatch changes the loop
+    # and the pinocchio copy of the configuration does not carry one run's inertias into the next
+    assert batch.run_spectral_radius(cfg, {}) == radii[0]
