@@ -79,3 +79,35 @@ def test_a_killed_worker_is_replaced_and_the_table_is_unchanged(tmp_path):
     story = res.summary["run_info"]
     assert story["runs_executed"] == 2 * 40
     pd.testing.assert_frame_equal(serial, res.table(), check_exact=True)
+
+
+def test_local_workers_leave_ctrl_c_to_the_driver_and_the_dashboard_port_alone():
+    """Ctrl-C in a terminal reaches every process of the foreground group: each local worker
+    died on it with a KeyboardInterrupt traceback (two per worker) printed under the sweep's own
+    "interrupted ... --resume" message. The scheduler's HTTP server took port 8787 even without a
+    dashboard, and warned "Port 8787 is already in use" whenever another Dask cluster (another
+    sweep, a notebook) held it. Now a SIGINT sent to a worker leaves it running (the driver
+    stops the sweep and closes the cluster) and a held port 8787 gives no warning."""
+    import socket
+    import warnings
+
+    held = socket.socket()
+    try:
+        held.bind(("127.0.0.1", 8787))
+        held.listen(1)
+    except OSError:        # someone else holds it: the condition of the test all the same
+        pass
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            with local_cluster(1) as cluster, Client(cluster) as client:
+                before = client.run(os.getpid)
+                assert set(client.run(lambda: signal.getsignal(signal.SIGINT) is signal.SIG_IGN).values()) == {True}
+                for pid in before.values():
+                    os.kill(pid, signal.SIGINT)
+                time.sleep(1.0)
+                assert client.run(os.getpid) == before       # the same process, still serving
+                assert client.submit(sum, [1, 2, 3]).result(timeout=30) == 6
+    finally:
+        held.close()
+    assert not [w for w in caught if "8787" in str(w.message)], [str(w.message) for w in caught]

@@ -87,9 +87,11 @@ def local_cluster(n_workers: int, **kwargs):
     """A :class:`dask.distributed.LocalCluster` of ``n_workers`` single-threaded worker processes.
 
     Each worker process gets :data:`WORKER_ENV` (one BLAS/OpenMP thread) and inherits this
-    process's environment (``PYTHONPATH`` ...). No dashboard is started, and the dask settings
-    :data:`CLUSTER_CONFIG` (no profiling, slower health polls) apply. ``kwargs`` go to
-    ``LocalCluster``.
+    process's environment (``PYTHONPATH`` ...) and ignores SIGINT (:mod:`dfl.sweep.worker`: a
+    Ctrl-C is the driver's to handle). No dashboard is started; the scheduler's HTTP server
+    (health and metrics routes) takes a free port, not 8787, which another cluster may hold. The
+    dask settings :data:`CLUSTER_CONFIG` (no profiling, slower health polls) apply. ``kwargs`` go
+    to ``LocalCluster``.
     """
     import logging
 
@@ -101,6 +103,7 @@ def local_cluster(n_workers: int, **kwargs):
     pre = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {})
     pre.update(WORKER_ENV)
     opts = dict(n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                scheduler_kwargs={"dashboard_address": ":0"}, preload=["dfl.sweep.worker"],
                 silence_logs=logging.ERROR, env=dict(WORKER_ENV))
     opts.update(kwargs)
     with dask.config.set({"distributed.nanny.pre-spawn-environ": pre, **CLUSTER_CONFIG}):
