@@ -219,3 +219,44 @@ def test_cli_ctrl_c_then_resume(tmp_path, capsys, monkeypatch, reference):
     assert main(args + ["--resume"]) == 0
     assert "8 run now" in capsys.readouterr().out
     pd.testing.assert_frame_equal(reference[1], pd.read_parquet(out / "runs.parquet"), check_exact=True)
+
+
+@pytest.mark.parametrize("span", [(0.0045, 0.0149), (0.0075, 0.0175), (0.00101, 0.00109), (0.002, 0.05), (1e-4, 0.9)])
+def test_error_distribution_figure_labels_its_axis_and_keeps_the_legend_off_the_boxes(tmp_path, span):
+    """The log x axis of fig_error_distribution.png labelled only '10^-2' for a sweep of 4.5-15 mrad
+    (the usual sweep of stable designs spans less than a decade): no error could be read off it, and
+    the legend sat on the last box's whisker. Now (linear under a decade, log with 1-2-5 labels over
+    one or more) at least three ticks are labelled with plain numbers, each its own position's value,
+    none overlapping, and the legend overlaps no box, whisker or flier."""
+    from types import SimpleNamespace
+
+    import pandas as pd
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from dfl.sweep.report import plot_error_distribution
+
+    lo, hi = span
+    rng = np.random.default_rng(3)
+    errors = [np.exp(rng.uniform(np.log(lo), np.log(hi), 8)) for _ in range(4)]
+    pd.DataFrame({"grid_point": np.repeat(np.arange(4), 8), "status": "ok",
+                  "max_abs_error_rad": np.concatenate(errors)}).to_parquet(tmp_path / "runs.parquet")
+    summary = {"runs": 32, "grid_points": [{"grid_point": g, "values": {"simulation.delay_samples": g},
+                                            "fraction_meeting_spec": 0.25} for g in range(4)]}
+    fig = plot_error_distribution(tmp_path / "runs.parquet", SimpleNamespace(spec_rad=0.008), summary)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    ax = fig.axes[0]
+    x0, x1 = ax.get_xlim()
+    labels = [t for t in ax.get_xticklabels(minor=False) + ax.get_xticklabels(minor=True)
+              if t.get_visible() and t.get_text() and x0 <= t.get_position()[0] <= x1]
+    assert len(labels) >= 3, [t.get_text() for t in labels]
+    for t in labels:       # plain numbers, each the value at its position
+        assert float(t.get_text()) == pytest.approx(t.get_position()[0], rel=1e-9), t.get_text()
+    boxes = sorted((t.get_window_extent(renderer) for t in labels), key=lambda b: b.x0)
+    assert all(a.x1 <= b.x0 for a, b in zip(boxes, boxes[1:]))
+    legend = ax.get_legend().get_window_extent(renderer)
+    drawn = [a for a in ax.lines if a.get_label().startswith("_")]      # the boxes' lines and fliers
+    assert drawn
+    for line in drawn:
+        assert not legend.overlaps(line.get_window_extent(renderer)), line

@@ -148,12 +148,39 @@ def plot_error_distribution(runs_path, plan: SweepPlan, summary: dict):
     ax.axvline(plan.spec_rad, color="tab:red", ls="--", label=f"spec {plan.spec_rad * 1e3:g} mrad")
     ax.set_yticks(pos)
     ax.set_yticklabels(labels, fontsize="small")
-    ax.set_xscale("log")
+    _error_axis(ax)
     ax.set_xlabel("max |e| over joints and time (rad)")
     ax.set_title(f"Tracking error per grid point ({summary['runs']} runs)")
     ax.grid(True, axis="x", alpha=0.3)
-    ax.legend(loc="lower right", fontsize="small")
+    # beside the axes, not on them: inside, it covered the last grid point's box or whiskers
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small", borderaxespad=0.0)
     return fig
+
+
+def _error_axis(ax) -> None:
+    """The x axis of the errors: log with plain labels at 1-2-5 steps (decades over a wide span)
+    when the errors and the specification span a decade or more, else linear with plain labels.
+    A log axis over less than a decade showed one label ('10^-2') for the usual sweep of stable
+    designs, and no error could be read off it."""
+    from matplotlib.ticker import NullFormatter
+
+    lo, hi = ax.dataLim.intervalx
+    if not (lo > 0 and hi / lo >= 10):
+        ax.ticklabel_format(axis="x", style="plain", useOffset=False)
+        return
+    ax.set_xscale("log")
+    lo, hi = ax.get_xlim()
+    decades = range(math.floor(math.log10(lo)), math.ceil(math.log10(hi)) + 1)
+
+    def series(mantissas):
+        return [float(f"{m * 10.0**k:.12g}") for k in decades for m in mantissas if lo <= m * 10.0**k <= hi]
+
+    ticks = series((1, 2, 5))
+    if len(ticks) > 7 and len(series((1,))) >= 3:
+        ticks = series((1,))
+    ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_xlim(lo, hi)
 
 
 def plot_sampling_map(summary: dict, ts_key: str = "design.Ts_s", method_key: str = "simulation.method",
