@@ -150,3 +150,23 @@ def test_structure_is_reported_before_value_checks_and_the_first_value_check_win
     assert message(changed(motors={"r": 0.0125})) == "motors: give exactly one of 'gear_ratio' (|G|) or 'r' (= 1/|G|)"
     # an entry of a per-joint list, as the value check names it relative to the field
     assert message(changed(motors={"R": [1.2, -1.0]})) == "motors.R[1]: must be > 0 ohm, got -1"
+
+
+def test_study_urdf_and_divergence_errors_survive_pickling():
+    """Forked workers (the perturbation table, dfl compare) send their exceptions back pickled:
+    StudyError(path, message), UrdfError(field, message) and SimulationDiverged(message, time=...)
+    did not unpickle ('missing 1 required positional argument'), which killed the pool's result
+    thread and hung the caller."""
+    import pickle
+
+    from dfl.models.urdf import UrdfError
+    from dfl.simulate.results import SimulationDiverged
+
+    e = pickle.loads(pickle.dumps(StudyError("motors.R[3]", "must be > 0 ohm, got -1")))
+    assert (type(e), e.path, e.message, str(e)) == (
+        StudyError, "motors.R[3]", "must be > 0 ohm, got -1", "motors.R[3]: must be > 0 ohm, got -1")
+    u = pickle.loads(pickle.dumps(UrdfError("joints", "no joint named 'elbow'")))
+    assert (type(u), u.field, str(u)) == (UrdfError, "joints", "no joint named 'elbow'")
+    d = pickle.loads(pickle.dumps(SimulationDiverged("state blew up", time=1.25, joint=2, reason="nan")))
+    assert (type(d), str(d), d.time, d.joint, d.reason, d.partial_result) == (
+        SimulationDiverged, "state blew up", 1.25, 2, "nan", None)

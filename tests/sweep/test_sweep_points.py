@@ -236,3 +236,24 @@ def test_a_call_gives_its_result_once_and_a_cancelled_call_none(workers):
     with pytest.raises(RuntimeError, match="_record_call was cancelled"):
         job.result()
     assert _CALLS == []
+
+
+def test_a_study_error_in_a_forked_point_reaches_the_caller():
+    """A point whose study is invalid raises StudyError in the worker. StudyError(path, message) did not
+    unpickle (its args were the joined text alone), the pool's result thread died on it and result()
+    waited without end at 100 % CPU: `dfl reproduce` of a study with such a cell in its perturbation
+    table hung (SIGTERM too). Now the caller gets the worker's StudyError and the workers are ended."""
+    import multiprocessing
+
+    ctx = points_context(STUDY, [{}, {"simulation.delay_samples": -1}], [[0.05]] * 2)
+    err = _result_or_hang(start_points(ctx, _max_error, workers=1))
+    assert isinstance(err, StudyError), err
+    assert (err.path, err.message) == ("simulation.delay_samples", point_error(ctx, 1).message)
+    assert multiprocessing.active_children() == []
+
+
+def point_error(ctx, i):
+    """The StudyError that building point ``i``'s study raises in this process."""
+    with pytest.raises(StudyError) as info:
+        point_study(ctx, i)
+    return info.value

@@ -53,6 +53,10 @@ class UrdfError(ValueError):
         self.field = field
         super().__init__(message)
 
+    def __reduce__(self):
+        # pickled by its arguments, as StudyError (the default, by ``args``, loses ``field``)
+        return type(self), (self.field, str(self))
+
 
 @dataclass(frozen=True)
 class UrdfJoint:

@@ -286,6 +286,16 @@ class SimulationDiverged(RuntimeError):
         self.reason = reason
         self.partial_result = partial_result
 
+    def __reduce__(self):
+        # pickled by its arguments (a forked worker sends it back so): the default calls
+        # __init__ with the message alone, without the keyword-only ones
+        return _rebuild_diverged, (str(self), self.time, self.joint, self.reason, self.partial_result)
+
+
+def _rebuild_diverged(message, time, joint, reason, partial_result) -> SimulationDiverged:
+    """A pickled :class:`SimulationDiverged` again."""
+    return SimulationDiverged(message, time=time, joint=joint, reason=reason, partial_result=partial_result)
+
 
 def alternating_component(V_samples) -> np.ndarray:
     """Amplitude of the sample-to-sample alternating (z = -1) part of a sampled signal, per joint.

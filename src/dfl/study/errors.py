@@ -27,6 +27,11 @@ class StudyError(ValueError):
         self.message = message
         super().__init__(f"{path}: {message}" if path else message)
 
+    def __reduce__(self):
+        # pickled by its arguments (a forked worker sends it back so): the default, by ``args``
+        # (the joined text alone), cannot call __init__ again
+        return type(self), (self.path, self.message)
+
 
 def _join(path: str, inner: str) -> str:
     """``path`` followed by a key path relative to it (``"R[1]"``, ``"[1]"``, ``""``)."""
