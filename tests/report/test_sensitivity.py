@@ -427,3 +427,33 @@ def test_built_rows_markdown():
         "verdict |", "|---|---|---|---|---|---|---|",
         "| case a | 0.0025 | 0.001 | 12.5 | 12.5% | 0.2 | converged |",
         "| case b | diverged: diverged at t = 0.5 s | | | | |  |"]   # no verdict
+
+
+def test_a_motor_table_without_coulomb_friction_gets_the_table_without_that_row(tmp_path):
+    """`dfl reproduce` of a study whose motors have no Coulomb friction (examples/planar2 and
+    examples/ur5, a study from `dfl init`) stopped on the table's friction row after every run and
+    figure ('simulation.mismatch.coulomb: the motor table has no Coulomb friction'; with forked
+    workers it hung). The row is left out and the everything row is all the others: its cell is
+    the run `dfl simulate` makes of a study file with that model error, without friction."""
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "planar2" / "study.toml"
+    study = load_study(path)
+    t = sensitivity_table(study, duration=0.5, long_duration=0.6, processes=1)
+    assert not study.has_coulomb_friction and STUDY.has_coulomb_friction
+    assert [p.key for p in default_perturbations(2, coulomb=False)] == [
+        "nominal", "delay", "encoder_sampled", "encoder_backward_difference", "model_error", "motor_constants",
+        "everything"]
+    assert {c.perturbation for c in t.cells} == {p.key for p in default_perturbations(2, coulomb=False)}
+    mismatched = tmp_path / "study.toml"
+    mismatched.write_text(path.read_text() + "\n[simulation.mismatch]\nmass_scale = 1.2\npayload_kg = 1.0\n"
+                          "km_scale = 0.9\nkb_scale = 1.1\nR_scale = 1.1\n")
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert main(["simulate", "--config", str(mismatched), "--method", "tustin", "--delay", "1",
+                     "--encoder-counts", "4096", "--velocity", "backward_difference", "--duration", "0.5",
+                     "--json"]) == 0
+    run = json.loads(out.getvalue())["run"]
+    cell = t.cell("everything", "tustin", 1)
+    assert cell.max_abs_error_rad == max(run["max_abs_error_rad"])
+    assert cell.saturated_fraction == max(run["saturated_fraction"])

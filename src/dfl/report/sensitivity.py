@@ -18,7 +18,7 @@ Rows (:func:`default_perturbations`):
 * true masses +20 % with a 1 kg payload (model error),
 * motor constants off by 10 % (true ``km`` -10 %, ``kb`` +10 %, ``R`` +10 %: every one
   in the direction that weakens the drive),
-* Coulomb friction of the motors in the plant,
+* Coulomb friction of the motors in the plant (when the motor table has it),
 * everything at once (all of the above but the delay; its delay-1 column is
   everything).
 
@@ -87,13 +87,17 @@ class Perturbation:
     delays: tuple = (0, 1)
 
 
-def default_perturbations(n: int, counts: float = DEFAULT_ENCODER_COUNTS) -> tuple:
-    """The rows of the table for an ``n``-joint arm (see the module docstring)."""
+def default_perturbations(n: int, counts: float = DEFAULT_ENCODER_COUNTS, *, coulomb: bool = True) -> tuple:
+    """The rows of the table for an ``n``-joint arm (see the module docstring).
+
+    ``coulomb=False`` (a motor table without Coulomb friction, ``Study.has_coulomb_friction``):
+    no friction row, and the everything row is all the others.
+    """
     enc = {"encoder_counts": tuple([counts] * n)}
     heavy = {"mass_scale": tuple([1.2] * n), "payload_kg": 1.0}
     motors = {"motor_scale": (("km", tuple([0.9] * n)), ("kb", tuple([1.1] * n)), ("R", tuple([1.1] * n)))}
-    everything = {**enc, "velocity": "backward_difference", **heavy, **motors, "coulomb": True}
-    return (
+    everything = {**enc, "velocity": "backward_difference", **heavy, **motors, "coulomb": coulomb}
+    rows = (
         Perturbation("nominal", "nominal (no perturbation)", {}),
         Perturbation("delay", "one-sample computation delay", {}, delays=(1,)),
         Perturbation("encoder_sampled", f"encoder {counts:g} counts/rev, sampled velocity",
@@ -105,6 +109,7 @@ def default_perturbations(n: int, counts: float = DEFAULT_ENCODER_COUNTS) -> tup
         Perturbation("coulomb", "motor Coulomb friction in the plant", {"coulomb": True}),
         Perturbation("everything", "everything at once (the delay column: with the delay too)", everything),
     )
+    return rows if coulomb else tuple(p for p in rows if p.key != "coulomb")
 
 
 @dataclass(frozen=True)
@@ -212,7 +217,8 @@ def sensitivity_table(study, *, duration: float | None = None, long_duration: fl
     long_duration : float
         The long horizon, s (default 10 s); must exceed ``duration``.
     perturbations : sequence of Perturbation, optional
-        Default :func:`default_perturbations`.
+        Default :func:`default_perturbations` (without the friction row when the study's motor
+        table has no Coulomb friction).
     designs : sequence of str, optional
         Discretization methods (default the study's ``design.methods``).
     progress : callable(fraction), optional
@@ -266,7 +272,8 @@ def start_sensitivity_table(study, *, duration: float | None = None,
     long_duration = float(long_duration)
     if not long_duration > duration:
         raise ValueError(f"long_duration must be > the paper's horizon {duration:g} s, got {long_duration:g} s")
-    perturbations = default_perturbations(study.n) if perturbations is None else tuple(perturbations)
+    perturbations = (default_perturbations(study.n, coulomb=study.has_coulomb_friction) if perturbations is None
+                     else tuple(perturbations))
     designs = tuple(study.design_spec().methods) if designs is None else tuple(designs)
     keys = [(p, m, d) for p in perturbations for m in designs for d in p.delays]
     cases = [SensitivityCase(f"{p.label}; {m}; delay {d}; {T:g} s",

@@ -203,13 +203,18 @@ class Study:
         if s.quantize and s.encoder_counts is None and m.encoder_counts is None:
             raise StudyError("simulation.quantize", "needs encoder counts: set simulation.encoder_counts "
                                                     "or motors.encoder_counts (counts per motor revolution)")
-        if s.mismatch.coulomb and not (np.any(_joint_array(m.coulomb_pos, self.n))
-                                       or np.any(_joint_array(m.coulomb_neg, self.n))):
+        if s.mismatch.coulomb and not self.has_coulomb_friction:
             raise StudyError("simulation.mismatch.coulomb", "the motor table has no Coulomb friction "
                                                             "(motors.coulomb_pos and motors.coulomb_neg are 0)")
         self._check_trajectory_limits()
 
     # ------------------------------------------------------------------ motors
+    @property
+    def has_coulomb_friction(self) -> bool:
+        """Whether the motor table gives Coulomb friction (``coulomb_pos`` or ``coulomb_neg`` not 0)."""
+        m = self.motors_section
+        return bool(np.any(_joint_array(m.coulomb_pos, self.n)) or np.any(_joint_array(m.coulomb_neg, self.n)))
+
     def motors(self, *, coulomb: bool | None = None):
         """Build the :class:`~dfl.models.motors.Motors` (Coulomb friction only if enabled)."""
         return motors_from_table(self.motors_section.model_dump(), self.n, coulomb=coulomb)
