@@ -257,3 +257,28 @@ def point_error(ctx, i):
     with pytest.raises(StudyError) as info:
         point_study(ctx, i)
     return info.value
+
+
+class _TwoArgError(ValueError):
+    """An exception that pickles but does not unpickle (like StudyError before it had __reduce__)."""
+
+    def __init__(self, where, what):
+        super().__init__(f"{where}: {what}")
+
+
+def _raises_unpicklable_at_point_1(study, i, outcomes):
+    if i == 1:
+        raise _TwoArgError("point 1", "something a library raised")
+    return _max_error(study, i, outcomes)
+
+
+def test_an_exception_that_does_not_unpickle_reaches_the_caller_as_its_text():
+    """Any exception of a worker that does not unpickle (a library's, say) killed the pool's result
+    thread and the caller waited without end; it now arrives as a RuntimeError with its type and text."""
+    import multiprocessing
+
+    ctx = points_context(STUDY, [{}, {}, {}], [[0.05]] * 3)
+    err = _result_or_hang(start_points(ctx, _raises_unpicklable_at_point_1, workers=2))
+    assert isinstance(err, RuntimeError), err
+    assert "_TwoArgError: point 1: something a library raised" in str(err), err
+    assert multiprocessing.active_children() == []

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import pickle
 import signal
 import traceback
 from dataclasses import dataclass
@@ -133,7 +134,17 @@ def _worker_init(ctx: PointsContext, reduce: Callable) -> None:
 
 def _worker_run(i: int) -> list:
     ctx, reduce = _WORKER_STATE
-    return run_points(ctx, i, i + 1, reduce)
+    try:
+        return run_points(ctx, i, i + 1, reduce)
+    except Exception as exc:
+        # the pool sends the exception back pickled; one that does not unpickle (a class whose
+        # __init__ takes other arguments than its args) kills the pool's result thread and the
+        # caller waits without end: send such a one as its type and text
+        try:
+            pickle.loads(pickle.dumps(exc))
+        except Exception:   # noqa: BLE001  (whatever makes it unpicklable)
+            raise RuntimeError(f"point {i}: {type(exc).__name__}: {exc}\n{traceback.format_exc()}") from None
+        raise
 
 
 #: How often (s) :meth:`PointsJob.result` looks whether a worker died while it waits for the next result.
