@@ -247,3 +247,16 @@ def test_compare_writes_and_rerenders_its_page(short_compare, capsys):
     assert main(["report", str(out)]) == 0
     assert (out / "report.html").read_text() == text
     assert "wrote" in capsys.readouterr().out
+
+
+def test_dfl_report_of_a_dfl_simulate_directory_says_it_has_no_page(tmp_path, capsys):
+    """`dfl report DIR` of a `dfl simulate --out DIR` directory (its summary.json is one run's) wrote
+    an empty "dfl reproduce" page: Robot None, 0 claims, no figures though the run drew four. It now
+    stops with a message naming the command that wrote DIR and the ones whose pages it renders."""
+    out = tmp_path / "sim"
+    assert main(["simulate", "--duration", "0.1", "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["report", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "dfl simulate" in err and "dfl reproduce, dfl sweep or dfl compare" in err, err
+    assert not (out / "report.html").exists()

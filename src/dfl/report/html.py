@@ -286,6 +286,11 @@ def _sweep_class(verdict: str) -> str:
     return "good" if verdict in ("converged", "bounded") else "bad"
 
 
+def is_reproduce_summary(summary: dict) -> bool:
+    """Whether a ``summary.json`` is a ``dfl reproduce``'s (it has ``claims`` and ``runs``)."""
+    return isinstance(summary.get("claims"), list) and isinstance(summary.get("runs"), dict)
+
+
 def is_sweep_summary(summary: dict) -> bool:
     """Whether a ``summary.json`` is a ``dfl sweep``'s (it has ``grid_points`` and ``drive_loop_cross_check``)."""
     return isinstance(summary.get("grid_points"), list) and isinstance(summary.get("drive_loop_cross_check"), dict)
@@ -430,7 +435,8 @@ def write_report_html(directory, summary: dict | None = None) -> Path:
     Raises
     ------
     ValueError
-        If ``directory`` is not a directory, has no readable ``summary.json`` or ``compare.json``, or
+        If ``directory`` is not a directory, has no readable ``summary.json`` or ``compare.json``, has
+        a ``summary.json`` neither of ``dfl reproduce`` nor of ``dfl sweep`` (``dfl simulate``'s), or
         holds a ``report.html`` that dfl did not write (neither dfl's generator tag in
         it nor listed in the directory's manifest, :data:`dfl._io.MANIFEST`): it is left alone.
 
@@ -452,6 +458,12 @@ def write_report_html(directory, summary: dict | None = None) -> Path:
                              "dfl reproduce, dfl sweep or dfl compare)")
     target = directory / REPORT_HTML
     manifest = read_manifest(directory)
+    if summary is not None and not (is_sweep_summary(summary) or is_reproduce_summary(summary)):
+        command = (manifest or {}).get("command")
+        by = f" (written by `{command}`)" if command else ""
+        raise ValueError(f"{directory}/summary.json{by} is not that of dfl reproduce or dfl sweep: dfl report "
+                         "renders the page of dfl reproduce, dfl sweep or dfl compare; this directory has none "
+                         "(its figures are its PNG files)")
     if target.exists() and not _is_dfl_page(target) and REPORT_HTML not in ((manifest or {}).get("files") or []):
         raise ValueError(f"{target} exists and was not written by dfl; refusing to overwrite it")
     if compare is not None:
