@@ -282,3 +282,4 @@ def test_an_exception_that_does_not_unpickle_reaches_the_caller_as_its_text():
     assert isinstance(err, RuntimeError), err
     assert "_TwoArgError: point 1: something a library raised" in str(err), err
     assert multiprocessing.active_children() == []
+

@@ -29,6 +29,7 @@ import neither dask nor pandas nor the report, and sit a floor below :mod:`dfl.r
 
 from __future__ import annotations
 
+import io
 import multiprocessing
 import os
 import pickle
@@ -140,11 +141,25 @@ def _worker_run(i: int) -> list:
         # the pool sends the exception back pickled; one that does not unpickle (a class whose
         # __init__ takes other arguments than its args) kills the pool's result thread and the
         # caller waits without end: send such a one as its type and text
-        try:
-            pickle.loads(pickle.dumps(exc))
-        except Exception:   # noqa: BLE001  (whatever makes it unpicklable)
-            raise RuntimeError(f"point {i}: {type(exc).__name__}: {exc}\n{traceback.format_exc()}") from None
-        raise
+        if _unpicklable(exc) is None:
+            raise
+        failure = RuntimeError(f"point {i}: {type(exc).__name__}: {exc}\n{traceback.format_exc()}")
+    raise failure   # raised here, not in the except clause: its __context__ (pickled too) stays empty
+
+
+def _unpicklable(exc: BaseException) -> Exception | None:
+    """Why ``exc`` does not pickle and unpickle by its own reduce alone (None: it does). A process-wide
+    registration (tblib's, which dask.distributed installs) is left out: it can pass here and still
+    fail where the exception is unpickled."""
+    try:
+        buf = io.BytesIO()
+        pickler = pickle.Pickler(buf)
+        pickler.dispatch_table = {}
+        pickler.dump(exc)
+        pickle.loads(buf.getvalue())
+    except Exception as why:   # noqa: BLE001  (whatever makes it unpicklable)
+        return why
+    return None
 
 
 #: How often (s) :meth:`PointsJob.result` looks whether a worker died while it waits for the next result.
