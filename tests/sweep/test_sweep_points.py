@@ -236,3 +236,50 @@ def test_a_call_gives_its_result_once_and_a_cancelled_call_none(workers):
     with pytest.raises(RuntimeError, match="_record_call was cancelled"):
         job.result()
     assert _CALLS == []
+
+
+def test_a_study_error_in_a_forked_point_reaches_the_caller():
+    """A point whose study is invalid raises StudyError in the worker. StudyError(path, message) did not
+    unpickle (its args were the joined text alone), the pool's result thread died on it and result()
+    waited without end at 100 % CPU: `dfl reproduce` of a study with such a cell in its perturbation
+    table hung (SIGTERM too). Now the caller gets the worker's StudyError and the workers are ended."""
+    import multiprocessing
+
+    ctx = points_context(STUDY, [{}, {"simulation.delay_samples": -1}], [[0.05]] * 2)
+    err = _result_or_hang(start_points(ctx, _max_error, workers=1))
+    assert isinstance(err, StudyError), err
+    assert (err.path, err.message) == ("simulation.delay_samples", point_error(ctx, 1).message)
+    assert multiprocessing.active_children() == []
+
+
+def point_error(ctx, i):
+    """The StudyError that building point ``i``'s study raises in this process."""
+    with pytest.raises(StudyError) as info:
+        point_study(ctx, i)
+    return info.value
+
+
+class _TwoArgError(ValueError):
+    """An exception that pickles but does not unpickle (like StudyError before it had __reduce__)."""
+
+    def __init__(self, where, what):
+        super().__init__(f"{where}: {what}")
+
+
+def _raises_unpicklable_at_point_1(study, i, outcomes):
+    if i == 1:
+        raise _TwoArgError("point 1", "something a library raised")
+    return _max_error(study, i, outcomes)
+
+
+def test_an_exception_that_does_not_unpickle_reaches_the_caller_as_its_text():
+    """Any exception of a worker that does not unpickle (a library's, say) killed the pool's result
+    thread and the caller waited without end; it now arrives as a RuntimeError with its type and text."""
+    import multiprocessing
+
+    ctx = points_context(STUDY, [{}, {}, {}], [[0.05]] * 3)
+    err = _result_or_hang(start_points(ctx, _raises_unpicklable_at_point_1, workers=2))
+    assert isinstance(err, RuntimeError), err
+    assert "_TwoArgError: point 1: something a library raised" in str(err), err
+    assert multiprocessing.active_children() == []
+
