@@ -195,7 +195,11 @@ def _run_simulate(args) -> int:
             print("beyond I_max (reported, not enforced): " + ", ".join(f"{v:.1%}" for v in over))
         print(f"verdict: {verdict.verdict} ({verdict.reason})")
     if not verdict.ok:
-        print(f"dfl simulate: warning: the run is {verdict.verdict}, not converged: {verdict.reason}", file=sys.stderr)
+        from ..study.advice import voltage_note
+
+        why = voltage_note(plant, traj, float(result.t[-1]))
+        print(f"dfl simulate: warning: the run is {verdict.verdict}, not converged: {verdict.reason}"
+              + (f"; {why}" if why else ""), file=sys.stderr)
     if args.out:
         # a continuous run records the options only the digital loop reads as null (SimulationOptions.recorded)
         extra = {"method": "continuous" if continuous else opts.method,

@@ -110,7 +110,9 @@ def _add_validate(sub) -> None:
     p = sub.add_parser("validate", help="check a study file without running anything",
                        description="Load and check a study file (every section, the joint limits along the "
                                    "trajectory, a trajectory CSV) without designing or simulating; print a short "
-                                   "summary, or the error naming the key path (exit code 2).")
+                                   "summary and notes on what the study will probably not do as meant (a motion "
+                                   "that needs more than V_max, joint limits beyond a turn), or the error naming "
+                                   "the key path (exit code 2).")
     p.add_argument("config", metavar="STUDY.toml", help="the study file")
     p.set_defaults(func=_run_validate)
 
@@ -118,7 +120,11 @@ def _add_validate(sub) -> None:
 def _run_validate(args) -> int:
     from ..study import load_study
 
+    from ..study.advice import study_advisories
+
     study = load_study(args.config).check()  # StudyError (a ValueError) -> exit code 2 in main()
     print(f"{args.config}: valid")
     print(study.summary())
+    for note in study_advisories(study):
+        print(f"note: {note}")
     return 0

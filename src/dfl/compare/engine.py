@@ -59,9 +59,7 @@ def velocity_limits(motors) -> np.ndarray:
     At that speed the back-EMF equals the amplifier's voltage limit: no torque is left, so no
     controller can move the joint faster (``inf`` for ``kb = 0``).
     """
-    kb = np.asarray(motors.kb, dtype=float)
-    with np.errstate(divide="ignore"):
-        return np.where(kb > 0, np.asarray(motors.V_max) * np.asarray(motors.r) / np.where(kb > 0, kb, 1.0), np.inf)
+    return motors.no_load_speed
 
 
 def _base_motion(study) -> tuple[PiecewisePolynomialTrajectory, float]:

@@ -161,6 +161,15 @@ class Motors:
         return self.km / (self.R * self.r)
 
     @property
+    def no_load_speed(self) -> np.ndarray:
+        """``V_max r / kb``, rad/s at the joint, shape (n,): the speed at which the back-EMF equals
+        the amplifier's voltage limit (no torque is left, no controller moves the joint faster);
+        ``inf`` for ``kb = 0``."""
+        kb = np.asarray(self.kb, dtype=float)
+        with np.errstate(divide="ignore"):
+            return np.where(kb > 0, np.asarray(self.V_max) * np.asarray(self.r) / np.where(kb > 0, kb, 1.0), np.inf)
+
+    @property
     def has_inductance(self) -> bool:
         """True if any armature inductance ``L`` is non-zero (the plant then has current states)."""
         return self.L is not None and bool(np.any(self.L > 0.0))   # L is an array after __post_init__
