@@ -379,3 +379,33 @@ def test_simulate_trajectory_csv_takes_the_studys_spline_end_condition(capsys, t
         used[bc] = q_d
         assert not np.allclose(q_d, CubicSpline(t, q, bc_type="clamped", axis=0)(data["t_s"]), rtol=0, atol=1e-6)
     assert np.max(np.abs(used["natural"] - used["not-a-knot"])) > 1e-5
+
+
+def test_simulate_says_it_compiles_on_a_cold_cache(capsys, monkeypatch):
+    """A first run compiles the loop for up to a minute: dfl simulate says so before it starts, and only then."""
+    import dfl.simulate.engine as engine
+    from dfl._numba_cache import configure
+
+    asked = []
+
+    def cold(**kind):
+        asked.append(kind)
+        return False
+
+    monkeypatch.setattr(engine, "kernels_cached", cold)
+    assert main(["simulate", "--duration", "0.05"]) == 0
+    err = capsys.readouterr().err
+    assert asked == [{"continuous": False, "inductance": False}]
+    assert "dfl simulate: compiling the simulation kernels" in err and configure() in err, err
+    monkeypatch.setattr(engine, "kernels_cached", lambda **kind: True)
+    assert main(["simulate", "--duration", "0.05", "--method", "continuous"]) == 0
+    assert "compiling" not in capsys.readouterr().err
+
+
+def test_kernels_cached_reads_numbas_index():
+    """After a run in this process the digital loop's index is on disk: kernels_cached says True."""
+    from dfl.simulate.engine import kernels_cached
+    from dfl.study import builtin_study_path, load_study
+
+    load_study(builtin_study_path("puma560")).simulate_digital(duration=0.02)
+    assert kernels_cached(continuous=False, inductance=False)

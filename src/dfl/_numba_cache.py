@@ -18,7 +18,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["default_cache_dir", "configure", "drop_stale_cache", "njit_borrowed", "njit_allocating"]
+__all__ = ["default_cache_dir", "configure", "drop_stale_cache", "njit_borrowed", "njit_allocating", "is_cached",
+           "COLD_START_NOTICE"]
+
+#: What a command says before it compiles the kernels (``dfl simulate``, ``dfl reproduce``).
+COLD_START_NOTICE = ("compiling the simulation kernels: the first run with this numba cache takes about half a "
+                     "minute to a minute on two cores (up to 90 s for dfl reproduce); they are cached in {dir} "
+                     "and later runs start in seconds")
 
 
 def default_cache_dir() -> Path:
@@ -46,6 +52,17 @@ def configure() -> str:
     if not config.CACHE_DIR:
         config.CACHE_DIR = str(default_cache_dir())
     return str(config.CACHE_DIR)
+
+
+def is_cached(dispatcher) -> bool:
+    """Whether numba's on-disk cache holds an index for ``dispatcher`` (an ``@njit(cache=True)``
+    function): its first call then loads machine code instead of compiling. False when numba's
+    internals cannot tell (the answer only decides a notice or an optimization)."""
+    try:
+        # numba's private cache object, not in its stubs: getattr keeps it untyped
+        return Path(getattr(dispatcher, "_cache")._cache_file._index_path).is_file()
+    except Exception:
+        return False
 
 
 def njit_borrowed(func):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 from .common import _Progress, _add_config, _add_force, _load_study
 
 __all__: list[str] = []
@@ -45,6 +47,10 @@ def _run_reproduce(args) -> int:
 
     # started before the study is even read: the second core compiles while this one imports and validates
     child = start_digital_precompile(args.config or builtin_study_path("puma560"))
+    if child is not None and not args.quiet:
+        from .._numba_cache import COLD_START_NOTICE, configure
+
+        print(f"dfl reproduce: {COLD_START_NOTICE.format(dir=configure())}", file=sys.stderr)
     try:
         study = _load_study(args)
         study.check()

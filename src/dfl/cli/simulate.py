@@ -127,6 +127,7 @@ def _run_simulate(args) -> int:
     import json
 
     from .._io import check_output_dir
+    from .._numba_cache import COLD_START_NOTICE, configure
 
     if args.out:
         check_output_dir(args.out, "--out", force=args.force)
@@ -134,6 +135,7 @@ def _run_simulate(args) -> int:
     from ..report.reproduce import run_verdict, write_run
     from ..report.tables import format_table
     from ..simulate import SimulationDiverged
+    from ..simulate.engine import kernels_cached
     from ..simulate.sampled import current_report
     from ..simulate.trajectories import check_limits
     study = _simulate_study(_load_study(args), args)
@@ -154,6 +156,8 @@ def _run_simulate(args) -> int:
     plant, model = study.simulation_plants()
     traj = trajectory if trajectory is not None else study.trajectory()
     progress = _Progress(enabled=not args.json)
+    if not kernels_cached(continuous=continuous, inductance=plant.motors.has_inductance):
+        print(f"dfl simulate: {COLD_START_NOTICE.format(dir=configure())}", file=sys.stderr)
     try:
         if continuous:
             result = study.simulate_continuous(trajectory=trajectory,

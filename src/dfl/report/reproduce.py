@@ -138,13 +138,10 @@ def run_verdict(result, plant, *, controller=None, trajectory=None, velocity: st
 
 def _digital_kernel_cached() -> bool:
     """Whether numba's on-disk cache already holds the digital loop (then no second process is worth it)."""
-    try:
-        from ..simulate import kernels
+    from .._numba_cache import is_cached
+    from ..simulate import kernels
 
-        # numba's private cache object, not in its stubs: getattr keeps it untyped
-        return Path(getattr(kernels.digital_run, "_cache")._cache_file._index_path).is_file()
-    except Exception:  # numba internals changed: assume cold, the precompile is only an optimization
-        return False
+    return is_cached(kernels.digital_run)
 
 
 def start_digital_precompile(study_source):

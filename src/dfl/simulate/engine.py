@@ -126,6 +126,24 @@ def payload_placement(arm):
     return pin.SE3.Identity()
 
 
+def kernels_cached(*, continuous: bool, inductance: bool) -> bool:
+    """Whether numba's on-disk cache holds the compiled loop that a run of this kind calls.
+
+    ``continuous``: the continuous law (else the digital loop); ``inductance``: a plant whose
+    motors have ``L > 0`` (:mod:`dfl.simulate.electric`). When False, the run's first call
+    compiles the loop (10-60 s of CPU) and caches it for later runs.
+    """
+    from .._numba_cache import is_cached
+
+    if inductance:
+        from . import electric
+
+        return is_cached(electric.continuous_run_electric if continuous else electric.digital_run_electric)
+    from . import kernels
+
+    return is_cached(kernels.continuous_run if continuous else kernels.digital_run)
+
+
 def mismatch_inertias(model, mass_scale, payload_kg: float, payload_com, placement) -> list:
     """The links' inertias (``pinocchio.Inertia``, joints 1..n) of :func:`mismatched_plant`.
 
