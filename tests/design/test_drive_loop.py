@@ -57,18 +57,20 @@ def test_paper_design_is_unstable_on_the_puma560_and_others_are_not():
     assert 30 < res[("tustin", 0)].electrical_poles_rad_s.min() < res[("tustin", 0)].electrical_poles_rad_s.max() < 90
 
 
-def _one_step_jacobian(plant, controller, pose, h=1e-7):
-    """Finite-difference Jacobian of the true nonlinear sampled-data loop (scipy DOP853, own controller code)."""
+def _one_step_jacobian(plant, controller, pose, h=1e-7, model=None):
+    """Finite-difference Jacobian of the true nonlinear sampled-data loop (scipy DOP853, own controller code);
+    the law cancels with ``model`` (default the plant) and the loop runs on ``plant``."""
     from scipy.integrate import solve_ivp
 
     n = plant.n
-    num, den = controller.num[0], controller.den[0]  # Tustin: (b0 z + b1) / (z + a1), same for every joint
+    law = plant if model is None else model
+    num, den = controller.num[0], controller.den[0]  # first order: (b0 z + b1) / (z + a1), same for every joint
 
     def step(s):
         q, qd, w_prev, e_prev = s[:n], s[n:2 * n], s[2 * n:3 * n], s[3 * n:]
         e = pose - q
         w = -den[1] * w_prev + num[0] * e + num[1] * e_prev
-        V = plant.voltage_from_u(plant.D(q) @ w + plant.h(q, qd))
+        V = law.voltage_from_u(law.D(q) @ w + law.h(q, qd))
         x = solve_ivp(lambda t, y: plant.state_derivative(y, V), (0, controller.Ts), s[:2 * n],
                       method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1]
         return np.concatenate([x, w, e])
@@ -401,26 +403,6 @@ def _puma_with_gravity(gravity):
     return dfl.Plant(arm_from_table(robot), PLANT.motors)
 
 
-def _mismatched_one_step_jacobian(plant, model, controller, pose, h=1e-7):
-    """As :func:`_one_step_jacobian`, the law cancelling with ``model`` and the loop run on ``plant``."""
-    from scipy.integrate import solve_ivp
-
-    n = plant.n
-    num, den = controller.num[0], controller.den[0]
-
-    def step(s):
-        q, qd, w_prev, e_prev = s[:n], s[n:2 * n], s[2 * n:3 * n], s[3 * n:]
-        e = pose - q
-        w = -den[1] * w_prev + num[0] * e + num[1] * e_prev
-        V = model.voltage_from_u(model.D(q) @ w + model.h(q, qd))
-        x = solve_ivp(lambda t, y: plant.state_derivative(y, V), (0, controller.Ts), s[:2 * n],
-                      method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1]
-        return np.concatenate([x, w, e])
-
-    s0 = np.concatenate([pose, np.zeros(3 * n)])
-    return np.column_stack([(step(s0 + h * e) - step(s0 - h * e)) / (2 * h) for e in np.eye(4 * n)])
-
-
 def _top_moduli(A, k=12):
     return np.sort(np.abs(np.linalg.eigvals(A)))[-k:]
 
@@ -435,7 +417,7 @@ def test_mismatched_model_equals_jacobian_of_the_mismatched_loop():
     plant = mismatched_plant(model, mass_scale=1.3, payload_kg=2.0, payload_com=(0.0, 0.0, 0.1),
                              motor_scale={"km": 0.85, "kb": 0.85, "R": 1.2, "Jm": 1.1, "bm": 1.5})
     c = discretize_pd(lqr_gains(), 0.01)
-    ref = _top_moduli(_mismatched_one_step_jacobian(plant, model, c, POSE))
+    ref = _top_moduli(_one_step_jacobian(plant, c, POSE, model=model))
     ours = analyze_drive_loop(c, plant, POSE, controller_plant=model)
     # the same tolerance as test_linear_model_equals_jacobian_of_the_nonlinear_loop (central differences)
     assert np.allclose(_top_moduli(np.diag(ours.poles)), ref, atol=2e-5)
@@ -459,7 +441,7 @@ def test_mismatched_gravity_stiffness_is_the_plants_not_the_laws():
     pose = np.r_[0.7, sol.x, 0.7]
     assert np.abs(plant.arm.gravity(pose)).max() < 1e-10
     c = discretize_pd(lqr_gains(), 0.01, method="backward")
-    ref = _top_moduli(_mismatched_one_step_jacobian(plant, model, c, pose))
+    ref = _top_moduli(_one_step_jacobian(plant, c, pose, model=model))
     ours = analyze_drive_loop(c, plant, pose, controller_plant=model)
     assert np.allclose(_top_moduli(np.diag(ours.poles)), ref, atol=2e-5)
     # the analysis of the law that cancels gravity's stiffness is off by far more than that tolerance
