@@ -34,7 +34,7 @@ from .results import SimulationResult
 from .runs import DEFAULT_ATOL, DEFAULT_Q_BOUND, DEFAULT_QD_BOUND, DEFAULT_RTOL, check_plant, diverged, interior_points
 from .trajectories import Trajectory, check_limits
 
-__all__ = ["simulate_sampled", "current_series", "current_report"]
+__all__ = ["simulate_sampled", "current_series", "current_report", "electric_hold_voltage"]
 
 
 def current_series(result: SimulationResult) -> np.ndarray:
@@ -348,6 +348,20 @@ def _result(plant, trajectory, meta, method, Ts, d, t_samples, S_arr, Sats, Tout
         saturated_samples=Sats[ks], metadata=md)
 
 
+def electric_hold_voltage(law, x0, qdd_d0, V_max, saturate: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The hold voltage of :func:`simulate_digital_electric` (V, (n,)) and its saturation flags (n,).
+
+    ``law.hold_voltage`` at ``x0 = (q0, qd0)`` (2n,) and ``qdd_d0`` (n,, rad/s^2), clipped to
+    ``+-V_max`` (n,, V) when ``saturate``; flagged where it is beyond ``V_max`` after that
+    (never, when clipped). The initial currents are the steady ones of this voltage
+    (``Motors.current``). ``dfl sweep`` starts its runs with inductance by this rule too.
+    """
+    n = np.asarray(qdd_d0).shape[0]
+    V_hold, _ = law.hold_voltage(x0[:n], x0[n:], qdd_d0)
+    V_hold = np.clip(V_hold, -V_max, V_max) if saturate else V_hold
+    return V_hold, np.abs(V_hold) > V_max
+
+
 def simulate_digital_electric(plant: Plant, controller, controller_plant: Plant, trajectory: Trajectory,
                               duration: float, *, x0, delay_samples: int, quantization, velocity: str,
                               saturate: bool, rtol: float, atol: float, q_bound: float, qd_bound: float,
@@ -375,9 +389,7 @@ def simulate_digital_electric(plant: Plant, controller, controller_plant: Plant,
     Vmax = np.array(m.V_max, dtype=float)
     law = DigitalComputedTorqueLaw(controller=controller, model=controller_plant, quantization=quantization,
                                    velocity=velocity)
-    V_hold, _ = law.hold_voltage(x0[:n], x0[n:], qddd_s[0])
-    V_hold = np.clip(V_hold, -Vmax, Vmax) if saturate else V_hold
-    sat_hold = np.abs(V_hold) > Vmax
+    V_hold, sat_hold = electric_hold_voltage(law, x0, qddd_s[0], Vmax, saturate)
     i_init = m.current(V_hold, x0[n:])
     x = np.concatenate([x0, i_init])
     num = np.ascontiguousarray(controller.num, dtype=float)
