@@ -123,28 +123,3 @@ def test_the_sweep_calls_the_digital_loop_with_the_types_of_study_simulate_digit
     assert set(table["status"]) == {"ok", "diverged"}
     assert len(types["api"]) == 1 and len(types["sweep"]) == 1
     assert types["sweep"] == types["api"]
-
-
-def test_a_sweep_of_motors_with_inductance_is_refused_before_any_run(tmp_path, capsys):
-    # the batch runs the rigid-current loop (L = 0): a study with L > 0, or a sweep that gives the
-    # motors an inductance, would be simulated without it; refused, naming the field, nothing written
-    import pytest
-
-    from dfl.cli import main
-    from dfl.study import StudyError
-
-    L = "L = [2.1e-3, 2.1e-3, 2.1e-3, 4.0e-3, 4.0e-3, 4.0e-3]"
-    with pytest.raises(StudyError, match=r"motors\.L: the study gives the motors an armature inductance"):
-        plan_sweep(sweep_study(replace=[("L = 0.0", L)]))
-    swept = sweep_study(SWEEP.replace("[sweep.random]", '"motors.L" = [0.0, 1e-3]\n[sweep.random]'))
-    with pytest.raises(StudyError, match=r'sweep\.grid\."motors\.L"\[1\]: motors\.L = 0\.001 gives the motors'):
-        plan_sweep(swept)
-    # L = 0 everywhere is the paper's model: planned as before
-    assert plan_sweep(sweep_study(SWEEP.replace("[sweep.random]", '"motors.L" = [0.0]\n[sweep.random]'))).total == 2 * 2
-    # the command line: exit status 2, the message, no output directory
-    path = tmp_path / "study.toml"
-    text = PUMA_TEXT.replace("L = 0.0", L) + SWEEP
-    path.write_text(text)
-    out = tmp_path / "out"
-    assert main(["sweep", str(path), "--out", str(out), "--workers", "0", "--quiet"]) == 2
-    assert "motors.L" in capsys.readouterr().err and not out.exists()

@@ -211,7 +211,8 @@ def support(dist: Distribution, where: str) -> tuple[str, list]:
 
 
 # --------------------------------------------------------------------- validation
-#: Why a sweep refuses motors with armature inductance: its batch runs the rigid-current loop.
+#: Deprecated, unused: the reason dfl sweep gave for refusing motors with an armature inductance
+#: before its batch ran them (``motors.L > 0``: the loop of dfl.simulate.electric, as dfl simulate).
 NO_INDUCTANCE = ("gives the motors an armature inductance (motors.L > 0), which dfl sweep does not "
                  "simulate: its runs use the paper's motor model, L = 0 (run such a study with "
                  "`dfl simulate` or `dfl compare`, whose runs carry the armature currents)")
@@ -222,8 +223,6 @@ def _check_value(study, data: dict, overrides: dict, where: str, what: str, *, f
         rebuilt = study.rebuilt(apply_overrides(data, overrides), check=full)
     except StudyError as exc:
         raise StudyError(where, f"{what}: {exc}") from None
-    if rebuilt.motors().has_inductance:
-        raise StudyError(where, f"{what} {NO_INDUCTANCE}")
     return rebuilt
 
 
@@ -295,8 +294,6 @@ def check_sweep(study, section: SweepSection | None = None, *, runs: int | None 
                                        "the same run; add [sweep.random] or set runs = 1")
     if not grid and not random:
         raise StudyError("sweep", "sweeps nothing: give [sweep.grid] or [sweep.random]")
-    if study.motors().has_inductance:
-        raise StudyError("motors.L", f"the study {NO_INDUCTANCE}")
 
     data = study_data(study)
     # every grid value alone (so that an error names the value that is wrong) ...

@@ -9,7 +9,10 @@ motor constants, :data:`dfl.sweep.spec.FAST_KEYS`); their parameter arrays are
 built in numpy and :func:`digital_batch` calls the compiled digital loop of
 :mod:`dfl.simulate.kernels` for each run (the loop of ``dfl simulate``, the same
 specialization), with every carried buffer reset, so a run's numbers do not depend
-on the batch it is in.
+on the batch it is in. Motors with an armature inductance (``motors.L > 0``) run
+:func:`digital_batch_electric`, the loop of :mod:`dfl.simulate.electric` that
+``dfl simulate`` runs for them (state ``(q, qd, i)``, each run's motor constants, the
+study's ``L``, the currents started as there); both loops: :mod:`dfl.sweep.loops`.
 
 Each run's verdict is :func:`dfl.simulate.verdict.classify_run` (with the spectral
 radius of :func:`dfl.design.drive_loop.analyze_drive_loop` for the run's own simulated
@@ -33,26 +36,24 @@ import numpy as np
 
 from ..models.compiled import _frozen
 from ..simulate import kernels as _k
-from ..simulate.bundles import (
-    ControllerState,
-    DigitalLoop,
-    DigitalOutput,
-    Dynamics,
-    ExponentialIntegrator,
-    Integrator,
-    PlantBundle,
-    SampleRecord,
-    Scratch,
-    exponential_integrator,
-    integrator,
-    sample_record,
-    scratch,
+from ..simulate.bundles import DigitalLoop
+from .loops import (  # noqa: F401 (the batch loops: importable from here)
+    BatchOutput,
+    BatchPlants,
+    BatchStart,
+    BatchWork,
+    ElectricBatchWork,
+    batch_work,
+    digital_batch,
+    digital_batch_electric,
+    electric_batch_work,
 )
 from .plan import SweepPlan
 from .rows import METRICS, empty_row, normalize_frame, rows_table  # noqa: F401 (normalize_frame: importable from here)
 
 __all__ = ["SweepContext", "run_batch", "digital_batch", "BatchPlants", "BatchStart", "BatchOutput", "BatchWork",
-           "batch_work", "METRICS", "fast_plant_arrays", "prepare_config", "clear_cache", "run_spectral_radius"]
+           "batch_work", "METRICS", "fast_plant_arrays", "prepare_config", "clear_cache", "run_spectral_radius",
+           "digital_batch_electric", "ElectricBatchWork", "electric_batch_work", "run_electric_side"]
 
 _MISMATCH = "simulation.mismatch."
 _MOTOR_KEYS = (("Jm_scale", "Jm"), ("bm_scale", "bm"), ("km_scale", "km"), ("kb_scale", "kb"), ("R_scale", "R"))
@@ -80,140 +81,6 @@ class SweepContext:
     source: str
     plan: SweepPlan
     fingerprint: str
-
-
-# --------------------------------------------------------------------------- the batch loop
-class BatchPlants(NamedTuple):
-    """The simulated plants of a batch of ``B`` runs, the parameters that differ between runs.
-
-    ``mass`` (B, n), kg; ``com`` (B, n, 3), m; ``inertia_com`` (B, n, 3, 3), kg m^2 (in the
-    z-aligned joint frames); ``reflected_inertia``, ``reflected_damping``, ``voltage_gain``
-    (B, n): the motor terms of :class:`~dfl.simulate.bundles.PlantBundle`.
-    """
-
-    mass: np.ndarray
-    com: np.ndarray
-    inertia_com: np.ndarray
-    reflected_inertia: np.ndarray
-    reflected_damping: np.ndarray
-    voltage_gain: np.ndarray
-
-
-class BatchStart(NamedTuple):
-    """Where every run of a batch starts: state ``x0`` (2n,), measurement ``q_previous`` (n,),
-    hold voltage ``V_hold`` (n,), V, and its saturation flags ``saturated_hold`` (n,)."""
-
-    x0: np.ndarray
-    q_previous: np.ndarray
-    V_hold: np.ndarray
-    saturated_hold: np.ndarray
-
-
-class BatchOutput(NamedTuple):
-    """Per run ``b``: ``error``, ``V_applied``, ``saturated`` (B, K, n) at the samples, ``x``
-    (B, K + 1, 2n) at the sample instants and the end, ``status`` (B,) (0 ok), ``failure``
-    (B, 4), ``failure_time`` (B, 1) and ``counters`` (B, 3) as in
-    :class:`~dfl.simulate.bundles.Integrator`."""
-
-    error: np.ndarray
-    V_applied: np.ndarray
-    saturated: np.ndarray
-    x: np.ndarray
-    status: np.ndarray
-    failure: np.ndarray
-    failure_time: np.ndarray
-    counters: np.ndarray
-
-
-class BatchWork(NamedTuple):
-    """The buffers one run of :func:`digital_batch` uses, reset before each run (from
-    :func:`batch_work`): those of :func:`dfl.simulate.kernels.digital_run` for one run."""
-
-    ctrl: ControllerState
-    V: np.ndarray
-    scratch: Scratch
-    it: Integrator
-    IF: ExponentialIntegrator
-    rec: SampleRecord
-    out: DigitalOutput
-
-
-def batch_work(K: int, n: int, m: int, delay: int, rtol: float, atol: float, q_bound: float,
-               qd_bound: float) -> BatchWork:
-    """The :class:`BatchWork` of runs with ``K`` samples, ``n`` joints, ``m`` compensator
-    coefficients and a ``delay`` of samples (the exponential integrator enabled)."""
-    L = max(delay, 1)
-    ctrl = ControllerState(np.zeros((n, m)), np.zeros((n, max(m - 1, 1))), np.zeros(n), np.zeros(n),
-                           np.zeros((L, n)), np.zeros((L, n), dtype=np.bool_), np.zeros(L, dtype=np.int64))
-    out = DigitalOutput(np.zeros(K + 1), np.zeros((K + 1, 2 * n)), np.zeros((K + 1, n)), np.zeros((K + 1, n)),
-                        np.zeros(K + 1, dtype=np.int64))
-    return BatchWork(ctrl, np.zeros(n), scratch(n), integrator(np.zeros(2 * n), rtol, atol, q_bound, qd_bound),
-                     exponential_integrator(n, True), sample_record(K, n), out)
-
-
-def _reset(work: BatchWork, start: BatchStart, P: PlantBundle, C) -> None:
-    """Every buffer that digital_run carries between samples starts afresh."""
-    n = start.V_hold.shape[0]
-    ctrl = work.ctrl
-    ctrl.errors.fill(0.0)
-    ctrl.outputs.fill(0.0)
-    work.it.x[:] = start.x0
-    work.it.step_proposals.fill(0.0)
-    ctrl.q_previous[:] = start.q_previous
-    ctrl.qd_initial[:] = start.x0[n:]
-    ctrl.V_line[:] = start.V_hold
-    ctrl.saturated_line[:] = start.saturated_hold
-    ctrl.index_line.fill(-1)
-    for array in work.scratch:
-        array.fill(0.0)
-    it = work.it
-    it.stages.fill(0.0)
-    it.work.fill(0.0)
-    it.f.fill(0.0)
-    IF = work.IF
-    IF.lam.fill(0.0)
-    IF.modes[:] = np.eye(n)
-    IF.modes_inverse[:] = np.eye(n)
-    IF.q_ref.fill(0.0)
-    IF.phi_table.fill(0.0)
-    IF.phi_key.fill(0.0)
-    work.V.fill(0.0)
-    P.work.fill(0.0)
-    C.work.fill(0.0)
-
-
-def digital_batch(base: PlantBundle, plants: BatchPlants, loop: DigitalLoop, start: BatchStart, work: BatchWork,
-                  out: BatchOutput) -> None:
-    """Run ``B`` digital-loop runs that differ only in the plant's inertial and motor parameters.
-
-    ``base``: the :class:`~dfl.simulate.bundles.PlantBundle` of the plant before the
-    mismatch; its mass, centre of mass and inertia entries (z-aligned joint frames) and its
-    motor terms are replaced per run by those of ``plants`` (:class:`BatchPlants`), its
-    chain and Coulomb friction are every run's. ``loop``: the :class:`~dfl.simulate.bundles.DigitalLoop` (one output
-    point per interval, no reuse of the plant's evaluation) for one run starting at
-    ``start`` (:class:`BatchStart`); ``work`` (:class:`BatchWork`) is reset before each run.
-    Outputs per run in ``out`` (:class:`BatchOutput`).
-
-    A loop in Python over calls of the compiled :func:`dfl.simulate.kernels.digital_run`
-    (about 30 us of Python per run, against milliseconds of the run itself): a compiled
-    loop around it would be one more compiled module that links, optimizes and generates
-    machine code for the whole digital loop again (5.5 s of CPU of a cold start). With the
-    inertial parameters passed read-only, as :func:`dfl.simulate.bundles.plant_bundle` gives
-    them, the call has the argument types of ``dfl simulate``'s: both use one compiled
-    specialization (and one entry of numba's cache).
-    """
-    r = work.rec
-    o = work.out
-    t = work.it
-    for b in range(plants.mass.shape[0]):
-        _reset(work, start, base, loop.model)
-        P = base._replace(mass=plants.mass[b], com=plants.com[b], inertia_com=plants.inertia_com[b],
-                          reflected_inertia=plants.reflected_inertia[b],
-                          reflected_damping=plants.reflected_damping[b], voltage_gain=plants.voltage_gain[b])
-        rec = r._replace(error=out.error[b], V_applied=out.V_applied[b], saturated=out.saturated[b])
-        it = t._replace(counters=out.counters[b], failure=out.failure[b], failure_time=out.failure_time[b])
-        out.status[b] = _k.digital_run(0, loop.n_samples, loop, work.ctrl, Dynamics(P, work.V, work.scratch), it,
-                                       work.IF, rec, o._replace(x=out.x[b]))
 
 
 # --------------------------------------------------------------------------- configurations
@@ -295,7 +162,13 @@ def _build_config(ctx: SweepContext, config: dict) -> _Config:
     law = DigitalComputedTorqueLaw(controller=controller, model=model, V_max=Vmax if opts.saturate else None,
                                    V_max_flag=Vmax, delay_samples=opts.delay_samples, quantization=qres,
                                    velocity=opts.velocity)
-    V_hold, sat_hold = law.hold_voltage(x0[:n], x0[n:], qdd_s[0])
+    electric = m.has_inductance
+    if electric:   # the currents are states: started as dfl simulate starts them (dfl.simulate.sampled)
+        from ..simulate.sampled import electric_hold_voltage
+
+        V_hold, sat_hold = electric_hold_voltage(law, x0, qdd_s[0], Vmax, bool(opts.saturate))
+    else:
+        V_hold, sat_hold = law.hold_voltage(x0[:n], x0[n:], qdd_s[0])
     params = base.arm.chain_parameters()
     z = params.z_aligned()
     # where a payload sits (as mismatched_plant), then z-aligned
@@ -319,7 +192,7 @@ def _build_config(ctx: SweepContext, config: dict) -> _Config:
                        np.array(V_hold, dtype=float), np.array(sat_hold, dtype=np.bool_))
     # the simulated plant before the mismatch: its chain and Coulomb friction (the rest is per run)
     arrays = {"base": plant_bundle(base), "loop": loop, "start": start, "t_samples": t_samples, "q_d_out": q_d_out,
-              "drive_loop": drive_loop}
+              "drive_loop": drive_loop, "electric": electric}
     sv = study.simulation_values
     basevals = {
         "mass": np.array(z.mass), "com": np.array(z.com), "Ic": np.array(z.inertia_com),
@@ -357,6 +230,46 @@ def _mismatch_values(cfg: _Config, fast: dict) -> dict:
     return vals
 
 
+def _run_model(cfg: _Config, fast: dict) -> dict:
+    """Set the run's link inertias in the configuration's pinocchio copy; its motor constants.
+
+    The plant :func:`dfl.simulate.mismatched_plant` builds for the mismatch values ``fast``, by
+    its rules (:func:`dfl.simulate.engine.mismatch_inertias`, motor constants times their
+    factors), without building a Plant: the same numbers, a third of the cost. Returns
+    ``{"Jm", "bm", "km", "kb", "R": (n,)}``, the run's scaled motor constants.
+    """
+    from ..simulate.engine import mismatch_inertias
+
+    case = cfg.arrays["drive_loop"]
+    vals = _mismatch_values(cfg, fast)
+    n = cfg.n
+    for j, inertia in enumerate(mismatch_inertias(case.base.arm.model, _per_joint(vals["mass_scale"], n),
+                                                  float(vals["payload_kg"]), vals["payload_com_m"], case.placement), 1):
+        case.model.inertias[j] = inertia
+    m = case.base.motors
+    return {name: np.asarray(getattr(m, name)) * _per_joint(vals[key], n) for key, name in _MOTOR_KEYS}
+
+
+def run_electric_side(cfg: _Config, fast: dict) -> tuple:
+    """The electric side of the run with the mismatch values ``fast`` (a configuration with ``L > 0``).
+
+    Returns its :class:`~dfl.simulate.bundles.ElectricBundle`
+    (:func:`dfl.simulate.electric.electric_bundle` of the run's motors: ``km, kb, R, Jm, bm``
+    times their factors, the study's ``L``; the current's error weight at the run's
+    ``D(q0)``) and its initial currents (n,), A (``Motors.current`` of the hold voltage at
+    ``qd0``): what ``dfl simulate`` builds for the run's plant.
+    """
+    from ..models.arm import symmetric_mass_matrix
+    from ..simulate.electric import electric_bundle
+
+    case = cfg.arrays["drive_loop"]
+    start = cfg.arrays["start"]
+    n = cfg.n
+    motors = case.base.motors.replace(**_run_model(cfg, fast))
+    D = symmetric_mass_matrix(case.model, case.data, start.x0[:n]) + np.diag(motors.reflected_inertia)
+    return electric_bundle(motors, np.diag(D)), motors.current(start.V_hold, start.x0[n:])
+
+
 def run_spectral_radius(cfg: _Config, fast: dict) -> float:
     """Spectral radius of the drive loop of the run with the mismatch values ``fast``.
 
@@ -370,19 +283,12 @@ def run_spectral_radius(cfg: _Config, fast: dict) -> float:
 
     from ..design.drive_loop import RestLinearization, central_gravity_stiffness
     from ..models.arm import symmetric_mass_matrix
-    from ..simulate.engine import mismatch_inertias
 
     case = cfg.arrays["drive_loop"]
-    vals = _mismatch_values(cfg, fast)
     n = cfg.n
     model, data, q = case.model, case.data, case.law.pose
-    # the plant mismatched_plant builds, by its rules (mismatch_inertias, motor constants times their
-    # factors), without building a Plant: the same numbers, a third of the cost
-    for j, inertia in enumerate(mismatch_inertias(case.base.arm.model, _per_joint(vals["mass_scale"], n),
-                                                  float(vals["payload_kg"]), vals["payload_com_m"], case.placement), 1):
-        model.inertias[j] = inertia
+    scaled = _run_model(cfg, fast)
     m = case.base.motors
-    scaled = {name: np.asarray(getattr(m, name)) * _per_joint(vals[key], n) for key, name in _MOTOR_KEYS}
     try:
         D = symmetric_mass_matrix(model, data, q) + np.diag(scaled["Jm"] / m.r**2)
         G = (central_gravity_stiffness(lambda x: pin.computeGeneralizedGravity(model, data, x).copy(), q)
@@ -481,9 +387,14 @@ def _run_group(ctx: SweepContext, cfg: _Config, items: list, rows: dict) -> None
     # so that the call has its types: one specialization of digital_run
     plants = BatchPlants(_frozen(np.array(P["mass"])), _frozen(np.array(P["com"])),
                          _frozen(np.array(P["Ic"])), np.array(P["Jr"]), np.array(P["Dm"]), np.array(P["gain"]))
-    work = batch_work(K, n, loop.num.shape[1], loop.delay, plan.rtol, plan.atol, DEFAULT_Q_BOUND, DEFAULT_QD_BOUND)
-    digital_batch(a["base"], plants, loop, a["start"], work,
-                  BatchOutput(Es, Vas, Sats, Xout, status, info, finfo, stats))
+    sizes = (K, n, loop.num.shape[1], loop.delay, plan.rtol, plan.atol, DEFAULT_Q_BOUND, DEFAULT_QD_BOUND)
+    outputs = BatchOutput(Es, Vas, Sats, Xout, status, info, finfo, stats)
+    if a["electric"]:
+        sides = [run_electric_side(cfg, fast) for _, _, _, fast in good]
+        digital_batch_electric(a["base"], plants, [e for e, _ in sides], np.array([i0 for _, i0 in sides]), loop,
+                               a["start"], electric_batch_work(*sizes), outputs, np.zeros((B, K + 1, n)))
+    else:
+        digital_batch(a["base"], plants, loop, a["start"], batch_work(*sizes), outputs)
     t_out = np.append(a["t_samples"], cfg.T)
     # the metrics of every run at once (the reductions run along the time axis as per run: the
     # same bits); a diverged run's are computed but not used
