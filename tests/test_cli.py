@@ -409,3 +409,15 @@ def test_kernels_cached_reads_numbas_index():
 
     load_study(builtin_study_path("puma560")).simulate_digital(duration=0.02)
     assert kernels_cached(continuous=False, inductance=False)
+
+
+def test_sweep_says_it_compiles_on_a_cold_cache(tmp_path, capsys, monkeypatch):
+    import dfl.simulate.engine as engine
+
+    monkeypatch.setattr(engine, "kernels_cached", lambda **kind: False)
+    text = ('[robot]\nbuiltin = "puma560"\n[simulation]\nduration_s = 0.05\n[sweep]\n[sweep.grid]\n'
+            '"simulation.mismatch.payload_kg" = [0.0]\n')
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--workers", "0"]) == 0
+    assert "dfl sweep: compiling the simulation kernels" in capsys.readouterr().err

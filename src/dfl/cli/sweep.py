@@ -86,6 +86,11 @@ def _run_sweep(args) -> int:
     if not args.quiet:
         print(f"dfl sweep: {plan.total} runs ({plan.n_grid_points} grid point(s) x {plan.runs_per_point} "
               f"draw(s)) on {where}", file=sys.stderr)
+        from .._numba_cache import COLD_START_NOTICE, configure
+        from ..simulate.engine import kernels_cached
+
+        if not args.scheduler and not kernels_cached(continuous=False, inductance=study.plant().motors.has_inductance):
+            print(f"dfl sweep: {COLD_START_NOTICE.format(dir=configure())}", file=sys.stderr)
     progress = _SweepProgress(enabled=not args.quiet)
     with contextlib.ExitStack() as stack:
         client = None
