@@ -23,6 +23,31 @@ def test_info_table_labels_assumed_values(capsys):
     assert d["motors"]["R"]["provenance"] == ["assumed"] * 6 and d["motors"]["km"]["unit"] == "N*m/A"
 
 
+def test_info_suggests_coulomb_true_only_for_a_table_with_coulomb_friction(capsys, tmp_path):
+    """It suggested `coulomb = true` also for a motor table whose Coulomb values are all 0 (turning it on
+    there changes nothing, and simulation.mismatch.coulomb refuses it)."""
+    import tomllib
+
+    from dfl.study import builtin_study_path
+
+    hint = "enable it with [motors] coulomb = true"
+    none = "The motor table has no Coulomb friction (motors.coulomb_pos and motors.coulomb_neg are 0)."
+    code, out, _ = run(capsys, "info", "puma560")          # the PUMA's table has friction, off by default
+    assert code == 0 and hint in out and none not in out
+    motors = tomllib.loads(builtin_study_path("ur5").read_text())["motors"]
+    assert not any(motors.get("coulomb_pos", [0])) and not any(motors.get("coulomb_neg", [0]))
+    code, out, _ = run(capsys, "info", "ur5")               # no Coulomb values in its table
+    assert code == 0 and hint not in out and none in out.splitlines()
+    text = builtin_study_path("puma560").read_text()       # the PUMA with its friction values set to 0
+    zeroed = [line if not line.startswith(("coulomb_pos = [0.", "coulomb_neg = [-0.")) else
+              line.split("=")[0] + "= 0.0" for line in text.splitlines()]
+    assert sum(a != b for a, b in zip(text.splitlines(), zeroed)) == 2
+    study = tmp_path / "study.toml"
+    study.write_text("\n".join(zeroed) + "\n")
+    code, out, _ = run(capsys, "info", "--config", str(study))
+    assert code == 0 and hint not in out and none in out.splitlines()
+
+
 def test_design_json_has_the_documented_keys(capsys):
     code, out, _ = run(capsys, "design", "--json")
     assert code == 0

@@ -46,7 +46,7 @@ def _run_info(args) -> int:
         import json
         print(json.dumps(parameter_dict(plant), indent=2))
     else:
-        print(parameter_table(plant))
+        print(parameter_table(plant, table_has_coulomb=study.has_coulomb_friction))
     return 0
 
 

@@ -85,8 +85,17 @@ def parameter_dict(plant) -> dict:
     }
 
 
-def parameter_table(plant) -> str:
-    """Human-readable parameter table with units and source/assumed labels."""
+def parameter_table(plant, *, table_has_coulomb: bool | None = None) -> str:
+    """Human-readable parameter table with units and source/assumed labels.
+
+    Parameters
+    ----------
+    plant : dfl.models.plant.Plant
+    table_has_coulomb : bool, optional
+        Whether the motor table the plant was built from gives Coulomb friction
+        (:attr:`dfl.study.Study.has_coulomb_friction`). With the friction off in ``plant``,
+        True (or None: not known) adds how to turn it on, False says the table has none.
+    """
     arm, motors = plant.arm, plant.motors
     n = plant.n
     out = [f"{plant.name}: {n} revolute joints, gravity {arm.gravity_vector.tolist()} m/s^2 (base frame)", ""]
@@ -142,7 +151,8 @@ def parameter_table(plant) -> str:
     out.append(format_table(header, rows))
     if not motors.has_coulomb:
         out.append("Coulomb friction is off (the paper's model has none); enable it with "
-                   "[motors] coulomb = true for model-mismatch studies.")
+                   "[motors] coulomb = true for model-mismatch studies." if table_has_coulomb is not False else
+                   "The motor table has no Coulomb friction (motors.coulomb_pos and motors.coulomb_neg are 0).")
     assumed = sorted({k for k, v in motors.labels.items() if "assumed" in v})
     if assumed:
         out.append("")
