@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import pickle
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,6 +20,8 @@ from dfl.compare import (
 )
 from dfl.compare.report import findings
 from dfl.study import builtin_study_path, load_study, parse_study
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -379,6 +382,19 @@ def test_printed_gains_give_the_nominal_pose_as_numbers(capsys):
     assert main(["compare", "--controllers", "pid", "--move-times", "2"]) == 0
     out = capsys.readouterr().out
     assert "q_nom = 0.35, 0.35, 0.35, 0.35, 0.35, 0.35 rad):" in out, out
+
+
+@pytest.mark.parametrize("study, negative", [(None, True), (ROOT / "examples" / "planar2" / "study.toml", False)])
+def test_printed_gains_explain_a_negative_kd_as_report_md_does(capsys, study, negative):
+    """The text output printed a negative Kd (the PUMA's joints 2-6) without report.md's explanation."""
+    note = ("A negative Kd means the motor's back-EMF damping alone exceeds the damping the rule asks for: the "
+            "rule removes part of it.")
+    assert main(["compare", *([str(study)] if study else []), "--controllers", "pid", "--move-times", "2"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    kd = next(i for i, line in enumerate(lines) if line.startswith("  Kd [V*s/rad] = "))
+    values = [float(v) for v in lines[kd].split("=")[1].split(",")]
+    assert any(v < 0 for v in values) == negative
+    assert lines.count(note) == int(negative) and (lines[kd + 1] == note) == negative
 
 
 def test_fl_radius_under_model_error_is_that_of_the_law_with_the_nominal_model():

@@ -37,7 +37,7 @@ def _run_compare(args) -> int:
 
     from ..compare.engine import check_compare_inputs, run_compare
     from .._io import check_output_dir
-    from ..compare.report import _jsonable, compare_dict, findings, format_table, write_compare
+    from ..compare.report import NEGATIVE_KD_NOTE, _jsonable, compare_dict, findings, format_table, write_compare
     from ..study import builtin_study_path, load_study
 
     if args.study and args.config and args.study != args.config:
@@ -72,6 +72,8 @@ def _run_compare(args) -> int:
         print(f"PID gains ({g['design']['rule']}; q_nom = {q_nom} rad):")
         for key, unit in (("Kp_V_per_rad", "V/rad"), ("Ki_V_per_rad_s", "V/(rad*s)"), ("Kd_V_s_per_rad", "V*s/rad")):
             print(f"  {key.split('_')[0]} [{unit}] = " + ", ".join(f"{v:.4g}" for v in g[key]))
+        if any(v < 0 for v in g["Kd_V_s_per_rad"]):
+            print(NEGATIVE_KD_NOTE)
         print()
     for sentence in findings(results)["sentences"]:
         print(f"- {sentence}")

@@ -24,11 +24,14 @@ from .._io import atomic_directory
 from .engine import CONTROLLERS, CompareSpec, JobResult
 
 __all__ = ["findings", "compare_dict", "format_table", "report_markdown", "write_compare",
-           "MARKER_FILE", "FIGURES"]
+           "MARKER_FILE", "FIGURES", "NEGATIVE_KD_NOTE"]
 
 #: The machine-readable result of ``dfl compare``.
 MARKER_FILE = "compare.json"
 FIGURES = ("fig_error_vs_speed.png", "fig_fastest_error.png", "fig_fastest_voltage.png")
+#: Under the PID gains (``report.md``; ``dfl compare``'s text output when a Kd is negative).
+NEGATIVE_KD_NOTE = ("A negative Kd means the motor's back-EMF damping alone exceeds the damping the rule asks "
+                    "for: the rule removes part of it.")
 
 
 def _is_pid(name: str) -> bool:
@@ -347,8 +350,7 @@ def report_markdown(study, spec: CompareSpec, results: list[JobResult]) -> str:
             lines.append(f"| {j + 1} | {d['J_kg_m2'][j]:.4g} | {d['B_N_m_s_per_rad'][j]:.4g} | "
                          f"{d['b_N_m_per_V'][j]:.4g} | {g['Kp_V_per_rad'][j]:.4g} | {g['Ki_V_per_rad_s'][j]:.4g} | "
                          f"{g['Kd_V_s_per_rad'][j]:.4g} |")
-        lines += ["", "A negative Kd means the motor's back-EMF damping alone exceeds the damping the rule asks "
-                  "for: the rule removes part of it.", ""]
+        lines += ["", NEGATIVE_KD_NOTE, ""]
     lines += ["## Figures", "", "- `fig_error_vs_speed.png`: max error against peak joint speed, per controller "
               "(log scales)", "- `fig_fastest_error.png`, `fig_fastest_voltage.png`: error and voltage time series "
               f"at the fastest move time ({min(spec.move_times_s):g} s)", ""]
