@@ -504,6 +504,31 @@ def test_init_writes_the_template_and_never_overwrites(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.toml", "study.toml"]  # no temp files left
 
 
+def test_init_refuses_a_new_name_without_toml_and_writes_into_an_existing_folder(tmp_path, capsys):
+    """`dfl init newfolder` wrote a FILE named newfolder (the help says PATH is a file or a folder)."""
+    work = tmp_path / "work"
+    work.mkdir()
+    target = work / "newfolder"
+    for extra in ([], ["--sweep"], ["--urdf", str(work / "missing.urdf")]):   # refused before anything else
+        assert main(["init", str(target), *extra]) == 2
+        err = capsys.readouterr().err
+        assert f"give {target}.toml" in err and f"mkdir {target}" in err and "urdf" not in err.lower()
+    assert list(work.iterdir()) == []
+    with pytest.raises(ValueError, match="ends in .toml"):
+        write_template(target)
+    assert list(work.iterdir()) == []
+    target.mkdir()                                       # the folder the user meant: study.toml inside it
+    assert main(["init", str(target)]) == 0
+    assert (target / "study.toml").read_text() == template_text()
+    assert capsys.readouterr().out.startswith(f"wrote {target / 'study.toml'};")
+    (target / "study.toml").write_text("# my edits\n")
+    assert main(["init", str(target)]) == 2              # never the user's file
+    assert "already exists" in capsys.readouterr().err
+    assert (target / "study.toml").read_text() == "# my edits\n"
+    assert main(["init", str(work / "Mine.TOML")]) == 0 and (work / "Mine.TOML").read_text() == template_text()
+    assert sorted(p.name for p in work.rglob("*")) == ["Mine.TOML", "newfolder", "study.toml"]
+
+
 def test_write_template_refuses_an_existing_file(tmp_path):
     p = tmp_path / "s.toml"
     write_template(p)

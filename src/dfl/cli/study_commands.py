@@ -59,7 +59,8 @@ def _add_init(sub) -> None:
                                    "a motor table of labelled placeholders). Never overwrites an existing "
                                    "file unless --force.")
     p.add_argument("path", nargs="?", default="study.toml", metavar="PATH",
-                   help="file to write, or a folder for PATH/study.toml (default: study.toml)")
+                   help="file to write (its name ends in .toml), or an existing folder for PATH/study.toml "
+                        "(default: study.toml)")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
     p.add_argument("--urdf", metavar="FILE", help="write a study for this URDF arm instead of the template")
     p.add_argument("--joints", nargs="+", metavar="NAME",
@@ -74,12 +75,13 @@ def _run_init(args) -> int:
     from pathlib import Path
 
     from ..study import write_template
+    from ..study.template import template_target
 
     text = None
     if args.joints and not args.urdf:
         print("dfl init: error: --joints is only used with --urdf", file=sys.stderr)
         return 2
-    target = Path(args.path) / "study.toml" if Path(args.path).is_dir() else Path(args.path)
+    target = template_target(args.path)         # ValueError (exit code 2) before any work
     if args.urdf:
         from ..models.urdf import EXAMPLE_ROBOT_DATA_PREFIX, UrdfError, read_urdf, resolve_urdf_path
         from ..urdf_study import relative_urdf_path, urdf_study_text
@@ -97,7 +99,7 @@ def _run_init(args) -> int:
         from ..sweep.spec import sweep_section_text
         text = (template_text() if text is None else text) + sweep_section_text()
     try:
-        path = write_template(args.path, force=args.force, text=text)
+        path = write_template(target, force=args.force, text=text)
     except OSError as exc:  # exists (without --force), missing folder, no permission
         print(f"dfl init: error: {exc}", file=sys.stderr)
         return 2

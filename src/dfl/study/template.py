@@ -12,7 +12,7 @@ import tempfile
 from importlib import resources
 from pathlib import Path
 
-__all__ = ["template_text", "write_template"]
+__all__ = ["template_text", "write_template", "template_target"]
 
 
 def template_text() -> str:
@@ -20,8 +20,34 @@ def template_text() -> str:
     return (resources.files("dfl") / "data" / "template.toml").read_text()
 
 
+def template_target(path: str | Path) -> Path:
+    """The file that :func:`write_template` writes for ``path``.
+
+    An existing folder gets ``study.toml`` inside it; any other ``path`` is the file itself,
+    whose name ends in ``.toml`` unless it exists already (a new name without it, such as
+    ``newfolder``, is more likely a folder meant to be created than a study file's name;
+    ``dfl init`` creates no folders).
+
+    Raises
+    ------
+    ValueError
+        ``path`` does not exist, and its name does not end in ``.toml``.
+    """
+    path = Path(path)
+    if path.is_dir():
+        return path / "study.toml"
+    if path.suffix.lower() != ".toml" and not path.exists() and not path.is_symlink():
+        raise ValueError(f"{path} is not a folder, and a new study file's name ends in .toml: give "
+                         f"{path.with_suffix('.toml')} to write that file, or create the folder first (mkdir "
+                         f"{path}) to write {path / 'study.toml'} in it")
+    return path
+
+
 def write_template(path: str | Path = "study.toml", *, force: bool = False, text: str | None = None) -> Path:
-    """Write :func:`template_text` (or ``text``) to ``path`` (a folder gets ``study.toml``) atomically.
+    """Write :func:`template_text` (or ``text``) to ``path`` atomically.
+
+    ``path`` is the file (its name ends in ``.toml``), or an existing folder, which gets
+    ``study.toml`` (:func:`template_target`).
 
     The text goes to a temporary file in the target folder, which then takes the
     target's name in one step (``os.link`` without ``force``, ``os.replace`` with
@@ -39,10 +65,10 @@ def write_template(path: str | Path = "study.toml", *, force: bool = False, text
         ``path`` exists and ``force`` is false.
     FileNotFoundError
         The target folder does not exist.
+    ValueError
+        ``path`` is new and its name does not end in ``.toml`` (:func:`template_target`).
     """
-    path = Path(path)
-    if path.is_dir():
-        path = path / "study.toml"
+    path = template_target(path)
     if path.exists() and not force:
         raise FileExistsError(f"{path} already exists; use --force to overwrite it")
     folder = path.parent if str(path.parent) else Path(".")
