@@ -3,6 +3,7 @@ Ctrl-C leaves nothing claiming completeness and --resume continues, failures bec
 verdicts agree with the drive-loop analysis (PUMA 560 and the planar arm), the CLI end to end."""
 
 import json
+import re
 
 import numpy as np
 import pandas as pd
@@ -184,12 +185,31 @@ def test_cli_sweep_end_to_end(tmp_path, capsys):
     assert main(["sweep", str(path), "--out", str(out), "--workers", "0", "--runs", "2"]) == 0
     captured = capsys.readouterr()
     assert "8 runs" in captured.out and "runs/s" in captured.err
+    assert re.fullmatch(rf"dfl sweep: 8 runs in {re.escape(str(out))} \(\d+\.\d s\): runs\.parquet, .*",
+                        captured.out.splitlines()[0]), captured.out
     table = pd.read_parquet(out / "runs.parquet")
     assert len(table) == 8 and set(table["status"]) == {"ok"}
     assert main(["sweep", str(path), "--out", str(out), "--workers", "0", "--resume"]) == 2
     assert "no partial sweep" in capsys.readouterr().err
     assert main(["sweep", str(path), "--out", str(out), "--workers", "1", "--scheduler", "tcp://x:1"]) == 2
     assert np.all(table["run"].to_numpy() == np.arange(8))
+
+
+def test_cli_summary_line_counts_one_run_as_one_run(tmp_path, capsys):
+    """The summary read "(2.3 s, 32 run now)"; one run is "1 run", on stderr too."""
+    from dfl.cli import main
+
+    path = tmp_path / "study.toml"
+    path.write_text(PUMA.read_text().replace("duration_s = 2.0", "duration_s = 0.2", 1)
+                    + '[sweep]\nruns = 1\n[sweep.random]\n'
+                    + '"simulation.mismatch.mass_scale" = { uniform = [0.9, 1.1] }\n')
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "0"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err.splitlines()[0] == "dfl sweep: 1 run (1 grid point(s) x 1 draw(s)) on this process"
+    assert re.fullmatch(rf"dfl sweep: 1 run in {re.escape(str(out))} \(\d+\.\d s\): runs\.parquet, .*",
+                        captured.out.splitlines()[0]), captured.out
+    assert len(pd.read_parquet(out / "runs.parquet")) == 1
 
 
 def test_cli_ctrl_c_then_resume(tmp_path, capsys, monkeypatch, reference):
@@ -217,7 +237,9 @@ def test_cli_ctrl_c_then_resume(tmp_path, capsys, monkeypatch, reference):
     assert "interrupted" in err and "--resume" in err and not out.exists()
     monkeypatch.setattr(runner, "run_batch", real)
     assert main(args + ["--resume"]) == 0
-    assert "8 run now" in capsys.readouterr().out
+    first = capsys.readouterr().out.splitlines()[0]          # it read "(2.3 s, 8 run now)"
+    assert re.fullmatch(rf"dfl sweep: 16 runs in {re.escape(str(out))} \(8 runs done now in \d+\.\d s, 8 by the "
+                        r"interrupted sweep\): runs\.parquet, summary\.json, .*", first), first
     pd.testing.assert_frame_equal(reference[1], pd.read_parquet(out / "runs.parquet"), check_exact=True)
 
 

@@ -32,6 +32,20 @@ def _add_sweep(sub) -> None:
     p.set_defaults(func=_run_sweep)
 
 
+def _runs(n: int) -> str:
+    """``"1 run"``, ``"32 runs"``."""
+    return f"{n} run{'' if n == 1 else 's'}"
+
+
+def _finished_line(result) -> str:
+    """The sweep's first line on stdout: its runs, where, how long (and how many a resumed sweep ran now)."""
+    wall = f"{result.wall_time_s:.1f} s"
+    if result.runs_executed != result.total_runs:
+        wall = (f"{_runs(result.runs_executed)} done now in {wall}, "
+                f"{result.total_runs - result.runs_executed} by the interrupted sweep")
+    return f"dfl sweep: {_runs(result.total_runs)} in {result.out_dir} ({wall}): {', '.join(result.files)}"
+
+
 class _SweepProgress:
     """Runs done, runs/s and time left on stderr (one updating line on a terminal)."""
 
@@ -84,7 +98,7 @@ def _run_sweep(args) -> int:
     where = (f"scheduler {args.scheduler}" if args.scheduler else "this process" if workers == 0 else
              f"{workers} local worker process{'es' if workers != 1 else ''}")
     if not args.quiet:
-        print(f"dfl sweep: {plan.total} runs ({plan.n_grid_points} grid point(s) x {plan.runs_per_point} "
+        print(f"dfl sweep: {_runs(plan.total)} ({plan.n_grid_points} grid point(s) x {plan.runs_per_point} "
               f"draw(s)) on {where}", file=sys.stderr)
     progress = _SweepProgress(enabled=not args.quiet)
     with contextlib.ExitStack() as stack:
@@ -106,8 +120,7 @@ def _run_sweep(args) -> int:
                   f"--resume`", file=sys.stderr)
             return 130
     s = result.summary
-    print(f"dfl sweep: {result.total_runs} runs in {result.out_dir} ({result.wall_time_s:.1f} s, "
-          f"{result.runs_executed} run now): {', '.join(result.files)}")
+    print(_finished_line(result))
     print("  status:   " + ", ".join(f"{k} {v}" for k, v in s["status_counts"].items()))
     print("  verdicts: " + ", ".join(f"{k} {v}" for k, v in s["verdict_counts"].items()))
     print(f"  report   {result.out_dir / 'report.md'}, {result.out_dir / 'report.html'}")
