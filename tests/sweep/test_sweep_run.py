@@ -14,6 +14,7 @@ from dfl.design.drive_loop import analyze_drive_loop
 from dfl.report.reproduce import hold_pose
 from dfl.simulate.verdict import classify_run
 from dfl.sweep import plan_sweep, run_sweep
+from dfl.sweep.runner import SweepComplete
 from dfl.sweep.spec import apply_overrides, build_study, study_data
 from dfl.sweep.store import partial_dir
 
@@ -108,8 +109,12 @@ def test_interrupt_leaves_no_complete_output_and_resume_gives_the_same_table(sma
     res = run_sweep(small_study, out, resume=True, batch_runs=5)
     assert res.runs_executed == 10 and not partial_dir(out).exists()
     pd.testing.assert_frame_equal(table, res.table(), check_exact=True)
-    with pytest.raises(ValueError, match="no partial sweep"):
+    with pytest.raises(ValueError, match="no partial sweep") as info:
         run_sweep(small_study, out, resume=True)
+    assert isinstance(info.value, SweepComplete) and "is already complete (16 runs)" in str(info.value)
+    with pytest.raises(ValueError, match="no partial sweep") as info:
+        run_sweep(small_study, out, resume=True, seed=8)
+    assert not isinstance(info.value, SweepComplete) and "is not this one" in str(info.value)
 
 
 def test_diverging_and_raising_runs_become_rows(tmp_path, monkeypatch):
@@ -189,8 +194,19 @@ def test_cli_sweep_end_to_end(tmp_path, capsys):
                         captured.out.splitlines()[0]), captured.out
     table = pd.read_parquet(out / "runs.parquet")
     assert len(table) == 8 and set(table["status"]) == {"ok"}
-    assert main(["sweep", str(path), "--out", str(out), "--workers", "0", "--resume"]) == 2
-    assert "no partial sweep" in capsys.readouterr().err
+    # --resume of the finished sweep: it said "no partial sweep" (exit code 2); docs/sweep.md promises
+    # nothing for it, so it says the sweep is complete, exit code 0, and runs nothing
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "0", "--runs", "2", "--resume"]) == 0
+    captured = capsys.readouterr()
+    assert captured.out.splitlines()[0] == (f"dfl sweep: the sweep in {out} is already complete (8 runs); nothing to "
+                                            f"resume. Its report: {out / 'report.md'}, {out / 'report.html'}")
+    assert "runs/s" not in captured.err and {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
+    # a finished sweep of other draws is not this one: no partial sweep to resume (exit code 2)
+    for other in (["--runs", "2", "--seed", "8"], []):
+        assert main(["sweep", str(path), "--out", str(out), "--workers", "0", "--resume", *other]) == 2
+        err = capsys.readouterr().err
+        assert "no partial sweep" in err and "is not this one" in err
     assert main(["sweep", str(path), "--out", str(out), "--workers", "1", "--scheduler", "tcp://x:1"]) == 2
     assert np.all(table["run"].to_numpy() == np.arange(8))
 

@@ -79,7 +79,7 @@ def _run_sweep(args) -> int:
     import os
 
     from ..study import load_study
-    from ..sweep.runner import local_cluster, preflight, run_sweep
+    from ..sweep.runner import SweepComplete, local_cluster, preflight, run_sweep
     from ..sweep.spec import template_text
 
     if args.workers is not None and args.workers < 0:
@@ -93,7 +93,12 @@ def _run_sweep(args) -> int:
     else:
         from ..study import builtin_study_path, parse_study
         study = parse_study(template_text(), builtin_study_path("puma560").parent, "dfl init --sweep template")
-    plan = preflight(study, args.out, runs=args.runs, seed=args.seed, resume=args.resume)   # before any work
+    try:
+        plan = preflight(study, args.out, runs=args.runs, seed=args.seed, resume=args.resume)   # before any work
+    except SweepComplete as done:                   # --resume of a finished sweep: nothing to run
+        print(f"dfl sweep: the sweep in {done.out} is already complete ({_runs(done.summary.get('runs', 0))}); "
+              f"nothing to resume. Its report: {done.out / 'report.md'}, {done.out / 'report.html'}")
+        return 0
     workers = (os.cpu_count() or 1) if args.workers is None and not args.scheduler else args.workers
     where = (f"scheduler {args.scheduler}" if args.scheduler else "this process" if workers == 0 else
              f"{workers} local worker process{'es' if workers != 1 else ''}")

@@ -294,6 +294,7 @@ def write_outputs(folder, plan: SweepPlan, ctx, *, figures: bool = True, run_inf
     runs_path = folder / "runs.parquet"
     summary = summarize(runs_path, plan, ctx.source)
     summary["run_info"] = run_info
+    summary["sweep_fingerprint"] = ctx.fingerprint      # what --resume of a finished sweep compares
     if arm:
         summary["arm"] = dict(arm)
     files = []

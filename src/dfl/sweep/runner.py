@@ -28,9 +28,8 @@ from .plan import SweepPlan, plan_sweep
 from .spec import study_data
 from .store import ChunkStore, partial_dir
 
-__all__ = ["run_sweep", "preflight", "SweepResult", "local_cluster", "WORKER_ENV", "CLUSTER_CONFIG",
-           "default_batch_runs",
-           "sweep_context"]
+__all__ = ["run_sweep", "preflight", "SweepResult", "SweepComplete", "local_cluster", "WORKER_ENV",
+           "CLUSTER_CONFIG", "default_batch_runs", "sweep_context"]
 
 #: Environment of local worker processes: one BLAS/OpenMP/numba thread each (with the default
 #: OpenBLAS threading two worker processes on a 2-core machine run slower than one).
@@ -80,6 +79,28 @@ class SweepResult:
         """``runs.parquet`` as a :class:`pandas.DataFrame` (optionally only ``columns``)."""
         import pandas as pd
         return pd.read_parquet(self.out_dir / "runs.parquet", columns=columns)
+
+
+class SweepComplete(ValueError):
+    """``resume`` of a sweep that is already complete: its output directory holds this very sweep
+    (the same study, seed, runs and dfl: ``sweep_fingerprint`` in its ``summary.json``), finished.
+
+    Attributes
+    ----------
+    out : Path
+        The output directory.
+    summary : dict
+        Its ``summary.json``.
+    """
+
+    def __init__(self, out, summary: dict):
+        self.out = Path(out)
+        self.summary = summary
+        super().__init__(f"--resume: the sweep in {self.out} is already complete ({summary.get('runs')} runs); "
+                         "there is no partial sweep to continue")
+
+    def __reduce__(self):
+        return type(self), (self.out, self.summary)
 
 
 @contextlib.contextmanager
@@ -143,11 +164,30 @@ def _workers(client) -> list[str]:
     return sorted(client.scheduler_info(n_workers=-1)["workers"]) if client is not None else []
 
 
+def _nothing_to_resume(out: Path, fingerprint: str) -> ValueError:
+    """The error of ``resume`` when there is no partial folder: :class:`SweepComplete` when ``out``
+    holds this sweep finished, else a ValueError (saying so when ``out`` holds another sweep)."""
+    from ..report.html import is_sweep_summary
+
+    try:
+        summary = json.loads((out / "summary.json").read_text())
+    except (OSError, ValueError):
+        summary = None
+    if not isinstance(summary, dict) or not is_sweep_summary(summary):
+        return ValueError(f"--resume: there is no partial sweep into {out} (looked for {partial_dir(out)})")
+    if summary.get("sweep_fingerprint") == fingerprint and (out / "runs.parquet").is_file():
+        return SweepComplete(out, summary)
+    return ValueError(f"--resume: there is no partial sweep into {out} (looked for {partial_dir(out)}), and the "
+                      f"finished sweep in {out} is not this one (another study, seed, number of runs or dfl "
+                      "version): run without --resume to replace it")
+
+
 def preflight(study, out, *, runs: int | None = None, seed: int | None = None, resume: bool = False) -> SweepPlan:
     """Everything :func:`run_sweep` checks before it starts, without writing anything.
 
     Validates the sweep (:func:`plan_sweep`), the output directory and the partial folder
-    (a partial sweep without ``resume``, ``resume`` without one or for another sweep).
+    (a partial sweep without ``resume``, ``resume`` without one or for another sweep;
+    :class:`SweepComplete` for ``resume`` of a sweep that is already complete in ``out``).
     Returns the plan, to be passed on as ``run_sweep(..., plan=plan)``.
     """
     import json as _json
@@ -170,7 +210,7 @@ def preflight(study, out, *, runs: int | None = None, seed: int | None = None, r
             raise ValueError(f"--resume: the partial sweep in {root} was started from a different study, seed or "
                              "number of runs; delete that folder to start this sweep")
     elif resume:
-        raise ValueError(f"--resume: there is no partial sweep into {out} (looked for {root})")
+        raise _nothing_to_resume(out, sweep_context(study, plan).fingerprint)
     return plan
 
 
@@ -213,6 +253,8 @@ def run_sweep(study, out, *, client=None, runs: int | None = None, seed: int | N
         An invalid ``[sweep]`` (naming the key path), before any file is written.
     ValueError
         An unusable ``out`` or partial folder (see :meth:`ChunkStore.open`).
+    SweepComplete
+        ``resume`` when ``out`` holds this sweep, finished (a ValueError): nothing runs.
     KeyboardInterrupt
         Interrupted: the chunks written so far stay in the partial folder, ``out`` is untouched.
     """
@@ -230,6 +272,8 @@ def run_sweep(study, out, *, client=None, runs: int | None = None, seed: int | N
     ctx = sweep_context(study, plan)
     total = plan.total
     description = {"study": ctx.source, "runs": total, "seed": plan.seed, "keys": plan.keys}
+    if resume and not partial_dir(out).exists():
+        raise _nothing_to_resume(out, ctx.fingerprint)
     store = ChunkStore.open(out, ctx.fingerprint, total, description, resume=resume)
     gaps = store.missing(total)
     todo = sum(b - a for a, b in gaps)
