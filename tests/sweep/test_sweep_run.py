@@ -259,6 +259,82 @@ def test_cli_ctrl_c_then_resume(tmp_path, capsys, monkeypatch, reference):
     pd.testing.assert_frame_equal(reference[1], pd.read_parquet(out / "runs.parquet"), check_exact=True)
 
 
+def _ctrl_c_in_a_finalizer():
+    """Send this process SIGINT while a ``__del__`` runs, as when dask's ``Future.__del__`` runs during the
+    final write: Python ignores the KeyboardInterrupt a finalizer raises ("Exception ignored in ...")."""
+    import os
+    import signal
+
+    class Released:
+        def __del__(self):
+            os.kill(os.getpid(), signal.SIGINT)
+            for _ in range(10_000):      # the handler runs between these bytecodes, inside __del__
+                pass
+
+    Released()                           # dropped at once: its __del__ runs here
+
+
+def test_ctrl_c_lost_in_a_finalizer_does_not_pass_for_a_finished_sweep(tmp_path, capsys, monkeypatch, reference):
+    """Ctrl-C during the final write was swallowed (Python printed "Exception ignored in Future.__del__ ...
+    KeyboardInterrupt") and the sweep wrote its directory and exited 0; it now exits 130 and writes nothing
+    that claims completeness, and --resume finishes it from the chunks (all there: no run is done again)."""
+    import signal
+
+    import dfl.sweep.report as report
+    from sweep_studies import PUMA
+
+    from dfl.cli import main
+
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler      # what the latch takes over
+    path = tmp_path / "study.toml"
+    path.write_text(PUMA.read_text().replace("duration_s = 2.0", "duration_s = 0.5", 1) + SMALL)
+    out = tmp_path / "out"
+    real = report.write_outputs
+
+    def interrupted_write(*args, **kwargs):
+        _ctrl_c_in_a_finalizer()
+        return real(*args, **kwargs)     # goes on: nothing raised here
+
+    monkeypatch.setattr(report, "write_outputs", interrupted_write)
+    args = ["sweep", str(path), "--out", str(out), "--workers", "0", "--batch-runs", "4", "--quiet"]
+    assert main(args) == 130
+    err = capsys.readouterr().err
+    assert "interrupted" in err and "--resume" in err and "Exception ignored" not in err
+    assert not out.exists() and not list(tmp_path.glob(".out.dfl-*"))        # no directory, no temporary one
+    chunks = sorted(p.name for p in (partial_dir(out) / "chunks").iterdir())
+    assert chunks == [f"runs-{a:09d}-{a + 4:09d}.parquet" for a in range(0, 16, 4)]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler      # put back
+    monkeypatch.setattr(report, "write_outputs", real)
+    assert main(args + ["--resume"]) == 0
+    assert "(0 runs done now in " in capsys.readouterr().out
+    pd.testing.assert_frame_equal(reference[1], pd.read_parquet(out / "runs.parquet"), check_exact=True)
+
+
+def test_ctrl_c_during_the_commit_waits_for_it(small_study, reference, tmp_path, monkeypatch):
+    """A Ctrl-C while the output directory is moved into place neither cuts the commit in two nor is lost:
+    the directory is complete, the partial folder gone, and then the interrupt is raised."""
+    import os
+    import signal
+
+    import dfl._io as io
+    from dfl.sweep import SweepInterrupted          # named in dfl.sweep.__all__ since the start, defined now
+
+    out = tmp_path / "out"
+    real = io._commit
+
+    def commit(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGINT)       # Ctrl-C as the commit starts
+        for _ in range(10_000):                   # the handler runs here
+            pass
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(io, "_commit", commit)
+    with pytest.raises(SweepInterrupted) as info:
+        run_sweep(small_study, out, batch_runs=8, figures=False)
+    assert isinstance(info.value, KeyboardInterrupt) and info.value.complete and not partial_dir(out).exists()
+    pd.testing.assert_frame_equal(reference[1], pd.read_parquet(out / "runs.parquet"), check_exact=True)
+
+
 @pytest.mark.parametrize("base", [PUMA, PLANAR2])
 def test_run_radius_is_that_of_the_mismatched_plant(base):
     """run_spectral_radius builds no Plant (it sets the run's inertias in a pinocchio copy): its radius is the

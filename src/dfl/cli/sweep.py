@@ -46,6 +46,20 @@ def _finished_line(result) -> str:
     return f"dfl sweep: {_runs(result.total_runs)} in {result.out_dir} ({wall}): {', '.join(result.files)}"
 
 
+def _interrupted_text(exc: KeyboardInterrupt, args, *, finished: bool) -> str:
+    """What an interrupted ``dfl sweep`` says: what is on disk, how to continue (``finished``: the sweep
+    had returned, the cluster was closing)."""
+    from ..sweep.runner import SweepInterrupted
+    from ..sweep.store import partial_dir
+
+    if finished or (isinstance(exc, SweepInterrupted) and exc.complete):
+        return f"dfl sweep: interrupted as the sweep finished; {args.out} is complete"
+    if partial_dir(args.out).exists():
+        return (f"dfl sweep: interrupted; {args.out} was not written. The runs done so far are in "
+                f"{partial_dir(args.out)}: continue with `dfl sweep {args.config or ''} --out {args.out} --resume`")
+    return f"dfl sweep: interrupted before any run; {args.out} was not written"
+
+
 class _SweepProgress:
     """Runs done, runs/s and time left on stderr (one updating line on a terminal)."""
 
@@ -106,24 +120,23 @@ def _run_sweep(args) -> int:
         print(f"dfl sweep: {_runs(plan.total)} ({plan.n_grid_points} grid point(s) x {plan.runs_per_point} "
               f"draw(s)) on {where}", file=sys.stderr)
     progress = _SweepProgress(enabled=not args.quiet)
-    with contextlib.ExitStack() as stack:
-        client = None
-        if args.scheduler or workers:
-            from dask.distributed import Client
-            if args.scheduler:
-                client = stack.enter_context(Client(args.scheduler))
-            else:
-                cluster = stack.enter_context(local_cluster(workers))
-                client = stack.enter_context(Client(cluster))
-        try:
+    result = None
+    try:
+        with contextlib.ExitStack() as stack:
+            client = None
+            if args.scheduler or workers:
+                from dask.distributed import Client
+                if args.scheduler:
+                    client = stack.enter_context(Client(args.scheduler))
+                else:
+                    cluster = stack.enter_context(local_cluster(workers))
+                    client = stack.enter_context(Client(cluster))
             result = run_sweep(study, args.out, client=client, runs=args.runs, seed=args.seed, resume=args.resume,
                                batch_runs=args.batch_runs, progress=progress, plan=plan)
-        except KeyboardInterrupt:
-            from ..sweep.store import partial_dir
-            print(f"\ndfl sweep: interrupted; {args.out} was not written. The runs done so far are in "
-                  f"{partial_dir(args.out)}: continue with `dfl sweep {args.config or ''} --out {args.out} "
-                  f"--resume`", file=sys.stderr)
-            return 130
+    except KeyboardInterrupt as exc:       # at any point, the cluster's start and stop included
+        print("\n" + _interrupted_text(exc, args, finished=result is not None), file=sys.stderr)
+        return 130
+    assert result is not None
     s = result.summary
     print(_finished_line(result))
     print("  status:   " + ", ".join(f"{k} {v}" for k, v in s["status_counts"].items()))

@@ -25,11 +25,11 @@ from .plan import SweepPlan, plan_sweep
 from .spec import DISTRIBUTIONS, FAST_KEYS, Distribution, SweepSection, check_sweep
 
 __all__ = ["SweepPlan", "plan_sweep", "DISTRIBUTIONS", "FAST_KEYS", "Distribution", "SweepSection", "check_sweep",
-           "run_sweep", "SweepResult", "SweepInterrupted", "local_cluster", "template_text"]
+           "run_sweep", "SweepResult", "SweepInterrupted", "SweepComplete", "local_cluster", "template_text"]
 
 
 def __getattr__(name):   # the runner imports dask and pandas: only when it is used
-    if name in ("run_sweep", "SweepResult", "SweepInterrupted", "local_cluster"):
+    if name in ("run_sweep", "SweepResult", "SweepInterrupted", "SweepComplete", "local_cluster"):
         from . import runner
         return getattr(runner, name)
     if name == "template_text":

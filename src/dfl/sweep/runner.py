@@ -24,11 +24,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .batch import SweepContext, run_batch, warm
+from .interrupt import InterruptLatch
 from .plan import SweepPlan, plan_sweep
 from .spec import study_data
 from .store import ChunkStore, partial_dir
 
-__all__ = ["run_sweep", "preflight", "SweepResult", "SweepComplete", "local_cluster", "WORKER_ENV",
+__all__ = ["run_sweep", "preflight", "SweepResult", "SweepComplete", "SweepInterrupted", "local_cluster", "WORKER_ENV",
            "CLUSTER_CONFIG", "default_batch_runs", "sweep_context"]
 
 #: Environment of local worker processes: one BLAS/OpenMP/numba thread each (with the default
@@ -101,6 +102,30 @@ class SweepComplete(ValueError):
 
     def __reduce__(self):
         return type(self), (self.out, self.summary)
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`run_sweep` (a ``KeyboardInterrupt``).
+
+    Attributes
+    ----------
+    out : Path
+        The output directory.
+    complete : bool
+        False: ``out`` is untouched and the runs done so far are in ``partial_dir(out)``
+        (``resume=True`` continues). True: the interrupt arrived while ``out`` was moved into
+        place, which it waited for: ``out`` is complete.
+    """
+
+    def __init__(self, out, complete: bool = False):
+        self.out = Path(out)
+        self.complete = bool(complete)
+        super().__init__(f"the sweep into {self.out} was interrupted"
+                         + (f" as it finished: {self.out} is complete" if self.complete else
+                            f"; its runs so far are in {partial_dir(self.out)}"))
+
+    def __reduce__(self):
+        return type(self), (self.out, self.complete)
 
 
 @contextlib.contextmanager
@@ -255,8 +280,11 @@ def run_sweep(study, out, *, client=None, runs: int | None = None, seed: int | N
         An unusable ``out`` or partial folder (see :meth:`ChunkStore.open`).
     SweepComplete
         ``resume`` when ``out`` holds this sweep, finished (a ValueError): nothing runs.
-    KeyboardInterrupt
-        Interrupted: the chunks written so far stay in the partial folder, ``out`` is untouched.
+    SweepInterrupted
+        Ctrl-C (a ``KeyboardInterrupt``): the chunks written so far stay in the partial folder,
+        ``out`` is untouched; or, when it arrived while ``out`` was moved into place, after that
+        (``complete`` true). A Ctrl-C whose ``KeyboardInterrupt`` was lost (raised in a finalizer,
+        which Python ignores) is raised after the batch or before ``out`` is committed.
     """
     from .._io import atomic_directory, check_output_dir
     from .report import write_outputs
@@ -281,35 +309,47 @@ def run_sweep(study, out, *, client=None, runs: int | None = None, seed: int | N
     workers = _workers(client)
     size = batch_runs or default_batch_runs(total, len(workers) or 1)
     batches = list(_batches(gaps, size))
-    try:
-        t0 = time.perf_counter()
-        if progress is not None:
-            progress(done, total, 0.0)
-        if client is None:
-            for a, b in batches:
-                store.write(run_batch(ctx, a, b), a, b)
-                done += b - a
-                if progress is not None:
-                    progress(done, total, time.perf_counter() - t0)
-        elif batches:
-            done = _run_on_dask(client, ctx, batches, store, done, total, progress, t0, workers)
-        wall = time.perf_counter() - t0
-        plant = study.plant()
-        with atomic_directory(out, "--out") as tmp:
-            store.finalize(tmp / "runs.parquet", total)
-            summary, files = write_outputs(tmp, plan, ctx, figures=figures,
-                                           run_info={"wall_time_s": wall, "runs_executed": todo,
-                                                     "workers": len(workers), "batch_runs": size,
-                                                     "resumed": bool(resume)},
-                                           arm={"robot": plant.name, "n_joints": int(plant.n)})
-    except BaseException:
-        store.close()           # the chunks stay for --resume; the table begun from them goes
-        raise
-    store.remove()
+    # a Ctrl-C whose KeyboardInterrupt a finalizer swallowed (dask's Future.__del__) is raised again after
+    # each batch and before out is committed; one during the commit waits for it (latch.hold)
+    with InterruptLatch() as latch:
+        try:
+            t0 = time.perf_counter()
+            if progress is not None:
+                progress(done, total, 0.0)
+            if client is None:
+                for a, b in batches:
+                    store.write(run_batch(ctx, a, b), a, b)
+                    latch.check()
+                    done += b - a
+                    if progress is not None:
+                        progress(done, total, time.perf_counter() - t0)
+            elif batches:
+                done = _run_on_dask(client, ctx, batches, store, done, total, progress, t0, workers, latch)
+            wall = time.perf_counter() - t0
+            plant = study.plant()
+            with atomic_directory(out, "--out") as tmp:
+                store.finalize(tmp / "runs.parquet", total)
+                summary, files = write_outputs(tmp, plan, ctx, figures=figures,
+                                               run_info={"wall_time_s": wall, "runs_executed": todo,
+                                                         "workers": len(workers), "batch_runs": size,
+                                                         "resumed": bool(resume)},
+                                               arm={"robot": plant.name, "n_joints": int(plant.n)})
+                latch.check()
+                latch.hold()    # out is moved into place and the partial folder removed as a whole
+        except BaseException as exc:
+            latch.release()
+            store.close()       # the chunks stay for --resume; the table begun from them goes
+            if isinstance(exc, KeyboardInterrupt) and not isinstance(exc, SweepInterrupted):
+                raise SweepInterrupted(out) from exc
+            raise
+        store.remove()
+        latch.release()
+        if latch.pending:
+            raise SweepInterrupted(out, complete=True)
     return SweepResult(out, ["runs.parquet", *files], total, summary, wall, todo)
 
 
-def _run_on_dask(client, ctx, batches, store, done, total, progress, t0, workers) -> int:
+def _run_on_dask(client, ctx, batches, store, done, total, progress, t0, workers, latch) -> int:
     from dask.distributed import as_completed
 
     ctx_future = client.scatter(ctx, broadcast=True, hash=False)
@@ -325,6 +365,7 @@ def _run_on_dask(client, ctx, batches, store, done, total, progress, t0, workers
             a, b = (int(x) for x in fut.key.rsplit("-", 2)[-2:])
             store.write(table, a, b)
             fut.release()
+            latch.check()
             done += b - a
             if progress is not None:
                 progress(done, total, time.perf_counter() - t0)
