@@ -3,6 +3,7 @@ Ctrl-C leaves nothing claiming completeness and --resume continues, failures bec
 verdicts agree with the drive-loop analysis (PUMA 560 and the planar arm), the CLI end to end."""
 
 import json
+import re
 
 import numpy as np
 import pandas as pd
@@ -13,6 +14,7 @@ from dfl.design.drive_loop import analyze_drive_loop
 from dfl.report.reproduce import hold_pose
 from dfl.simulate.verdict import classify_run
 from dfl.sweep import plan_sweep, run_sweep
+from dfl.sweep.runner import SweepComplete
 from dfl.sweep.spec import apply_overrides, build_study, study_data
 from dfl.sweep.store import partial_dir
 
@@ -107,8 +109,12 @@ def test_interrupt_leaves_no_complete_output_and_resume_gives_the_same_table(sma
     res = run_sweep(small_study, out, resume=True, batch_runs=5)
     assert res.runs_executed == 10 and not partial_dir(out).exists()
     pd.testing.assert_frame_equal(table, res.table(), check_exact=True)
-    with pytest.raises(ValueError, match="no partial sweep"):
+    with pytest.raises(ValueError, match="no partial sweep") as info:
         run_sweep(small_study, out, resume=True)
+    assert isinstance(info.value, SweepComplete) and "is already complete (16 runs)" in str(info.value)
+    with pytest.raises(ValueError, match="no partial sweep") as info:
+        run_sweep(small_study, out, resume=True, seed=8)
+    assert not isinstance(info.value, SweepComplete) and "is not this one" in str(info.value)
 
 
 def test_diverging_and_raising_runs_become_rows(tmp_path, monkeypatch):
@@ -184,12 +190,42 @@ def test_cli_sweep_end_to_end(tmp_path, capsys):
     assert main(["sweep", str(path), "--out", str(out), "--workers", "0", "--runs", "2"]) == 0
     captured = capsys.readouterr()
     assert "8 runs" in captured.out and "runs/s" in captured.err
+    assert re.fullmatch(rf"dfl sweep: 8 runs in {re.escape(str(out))} \(\d+\.\d s\): runs\.parquet, .*",
+                        captured.out.splitlines()[0]), captured.out
     table = pd.read_parquet(out / "runs.parquet")
     assert len(table) == 8 and set(table["status"]) == {"ok"}
-    assert main(["sweep", str(path), "--out", str(out), "--workers", "0", "--resume"]) == 2
-    assert "no partial sweep" in capsys.readouterr().err
+    # --resume of the finished sweep: it said "no partial sweep" (exit code 2); docs/sweep.md promises
+    # nothing for it, so it says the sweep is complete, exit code 0, and runs nothing
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "0", "--runs", "2", "--resume"]) == 0
+    captured = capsys.readouterr()
+    assert captured.out.splitlines()[0] == (f"dfl sweep: the sweep in {out} is already complete (8 runs); nothing to "
+                                            f"resume. Its report: {out / 'report.md'}, {out / 'report.html'}")
+    assert "runs/s" not in captured.err and {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
+    # a finished sweep of other draws is not this one: no partial sweep to resume (exit code 2)
+    for other in (["--runs", "2", "--seed", "8"], []):
+        assert main(["sweep", str(path), "--out", str(out), "--workers", "0", "--resume", *other]) == 2
+        err = capsys.readouterr().err
+        assert "no partial sweep" in err and "is not this one" in err
     assert main(["sweep", str(path), "--out", str(out), "--workers", "1", "--scheduler", "tcp://x:1"]) == 2
     assert np.all(table["run"].to_numpy() == np.arange(8))
+
+
+def test_cli_summary_line_counts_one_run_as_one_run(tmp_path, capsys):
+    """The summary read "(2.3 s, 32 run now)"; one run is "1 run", on stderr too."""
+    from dfl.cli import main
+
+    path = tmp_path / "study.toml"
+    path.write_text(PUMA.read_text().replace("duration_s = 2.0", "duration_s = 0.2", 1)
+                    + '[sweep]\nruns = 1\n[sweep.random]\n'
+                    + '"simulation.mismatch.mass_scale" = { uniform = [0.9, 1.1] }\n')
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "0"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err.splitlines()[0] == "dfl sweep: 1 run (1 grid point(s) x 1 draw(s)) on this process"
+    assert re.fullmatch(rf"dfl sweep: 1 run in {re.escape(str(out))} \(\d+\.\d s\): runs\.parquet, .*",
+                        captured.out.splitlines()[0]), captured.out
+    assert len(pd.read_parquet(out / "runs.parquet")) == 1
 
 
 def test_cli_ctrl_c_then_resume(tmp_path, capsys, monkeypatch, reference):
@@ -217,7 +253,85 @@ def test_cli_ctrl_c_then_resume(tmp_path, capsys, monkeypatch, reference):
     assert "interrupted" in err and "--resume" in err and not out.exists()
     monkeypatch.setattr(runner, "run_batch", real)
     assert main(args + ["--resume"]) == 0
-    assert "8 run now" in capsys.readouterr().out
+    first = capsys.readouterr().out.splitlines()[0]          # it read "(2.3 s, 8 run now)"
+    assert re.fullmatch(rf"dfl sweep: 16 runs in {re.escape(str(out))} \(8 runs done now in \d+\.\d s, 8 by the "
+                        r"interrupted sweep\): runs\.parquet, summary\.json, .*", first), first
+    pd.testing.assert_frame_equal(reference[1], pd.read_parquet(out / "runs.parquet"), check_exact=True)
+
+
+def _ctrl_c_in_a_finalizer():
+    """Send this process SIGINT while a ``__del__`` runs, as when dask's ``Future.__del__`` runs during the
+    final write: Python ignores the KeyboardInterrupt a finalizer raises ("Exception ignored in ...")."""
+    import os
+    import signal
+
+    class Released:
+        def __del__(self):
+            os.kill(os.getpid(), signal.SIGINT)
+            for _ in range(10_000):      # the handler runs between these bytecodes, inside __del__
+                pass
+
+    Released()                           # dropped at once: its __del__ runs here
+
+
+def test_ctrl_c_lost_in_a_finalizer_does_not_pass_for_a_finished_sweep(tmp_path, capsys, monkeypatch, reference):
+    """Ctrl-C during the final write was swallowed (Python printed "Exception ignored in Future.__del__ ...
+    KeyboardInterrupt") and the sweep wrote its directory and exited 0; it now exits 130 and writes nothing
+    that claims completeness, and --resume finishes it from the chunks (all there: no run is done again)."""
+    import signal
+
+    import dfl.sweep.report as report
+    from sweep_studies import PUMA
+
+    from dfl.cli import main
+
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler      # what the latch takes over
+    path = tmp_path / "study.toml"
+    path.write_text(PUMA.read_text().replace("duration_s = 2.0", "duration_s = 0.5", 1) + SMALL)
+    out = tmp_path / "out"
+    real = report.write_outputs
+
+    def interrupted_write(*args, **kwargs):
+        _ctrl_c_in_a_finalizer()
+        return real(*args, **kwargs)     # goes on: nothing raised here
+
+    monkeypatch.setattr(report, "write_outputs", interrupted_write)
+    args = ["sweep", str(path), "--out", str(out), "--workers", "0", "--batch-runs", "4", "--quiet"]
+    assert main(args) == 130
+    err = capsys.readouterr().err
+    assert "interrupted" in err and "--resume" in err and "Exception ignored" not in err
+    assert not out.exists() and not list(tmp_path.glob(".out.dfl-*"))        # no directory, no temporary one
+    chunks = sorted(p.name for p in (partial_dir(out) / "chunks").iterdir())
+    assert chunks == [f"runs-{a:09d}-{a + 4:09d}.parquet" for a in range(0, 16, 4)]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler      # put back
+    monkeypatch.setattr(report, "write_outputs", real)
+    assert main(args + ["--resume"]) == 0
+    assert "(0 runs done now in " in capsys.readouterr().out
+    pd.testing.assert_frame_equal(reference[1], pd.read_parquet(out / "runs.parquet"), check_exact=True)
+
+
+def test_ctrl_c_during_the_commit_waits_for_it(small_study, reference, tmp_path, monkeypatch):
+    """A Ctrl-C while the output directory is moved into place neither cuts the commit in two nor is lost:
+    the directory is complete, the partial folder gone, and then the interrupt is raised."""
+    import os
+    import signal
+
+    import dfl._io as io
+    from dfl.sweep import SweepInterrupted          # named in dfl.sweep.__all__ since the start, defined now
+
+    out = tmp_path / "out"
+    real = io._commit
+
+    def commit(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGINT)       # Ctrl-C as the commit starts
+        for _ in range(10_000):                   # the handler runs here
+            pass
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(io, "_commit", commit)
+    with pytest.raises(SweepInterrupted) as info:
+        run_sweep(small_study, out, batch_runs=8, figures=False)
+    assert isinstance(info.value, KeyboardInterrupt) and info.value.complete and not partial_dir(out).exists()
     pd.testing.assert_frame_equal(reference[1], pd.read_parquet(out / "runs.parquet"), check_exact=True)
 
 

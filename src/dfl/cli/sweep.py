@@ -32,6 +32,34 @@ def _add_sweep(sub) -> None:
     p.set_defaults(func=_run_sweep)
 
 
+def _runs(n: int) -> str:
+    """``"1 run"``, ``"32 runs"``."""
+    return f"{n} run{'' if n == 1 else 's'}"
+
+
+def _finished_line(result) -> str:
+    """The sweep's first line on stdout: its runs, where, how long (and how many a resumed sweep ran now)."""
+    wall = f"{result.wall_time_s:.1f} s"
+    if result.runs_executed != result.total_runs:
+        wall = (f"{_runs(result.runs_executed)} done now in {wall}, "
+                f"{result.total_runs - result.runs_executed} by the interrupted sweep")
+    return f"dfl sweep: {_runs(result.total_runs)} in {result.out_dir} ({wall}): {', '.join(result.files)}"
+
+
+def _interrupted_text(exc: KeyboardInterrupt, args, *, finished: bool) -> str:
+    """What an interrupted ``dfl sweep`` says: what is on disk, how to continue (``finished``: the sweep
+    had returned, the cluster was closing)."""
+    from ..sweep.runner import SweepInterrupted
+    from ..sweep.store import partial_dir
+
+    if finished or (isinstance(exc, SweepInterrupted) and exc.complete):
+        return f"dfl sweep: interrupted as the sweep finished; {args.out} is complete"
+    if partial_dir(args.out).exists():
+        return (f"dfl sweep: interrupted; {args.out} was not written. The runs done so far are in "
+                f"{partial_dir(args.out)}: continue with `dfl sweep {args.config or ''} --out {args.out} --resume`")
+    return f"dfl sweep: interrupted before any run; {args.out} was not written"
+
+
 class _SweepProgress:
     """Runs done, runs/s and time left on stderr (one updating line on a terminal)."""
 
@@ -65,7 +93,7 @@ def _run_sweep(args) -> int:
     import os
 
     from ..study import load_study
-    from ..sweep.runner import local_cluster, preflight, run_sweep
+    from ..sweep.runner import SweepComplete, local_cluster, preflight, run_sweep
     from ..sweep.spec import template_text
 
     if args.workers is not None and args.workers < 0:
@@ -79,12 +107,17 @@ def _run_sweep(args) -> int:
     else:
         from ..study import builtin_study_path, parse_study
         study = parse_study(template_text(), builtin_study_path("puma560").parent, "dfl init --sweep template")
-    plan = preflight(study, args.out, runs=args.runs, seed=args.seed, resume=args.resume)   # before any work
+    try:
+        plan = preflight(study, args.out, runs=args.runs, seed=args.seed, resume=args.resume)   # before any work
+    except SweepComplete as done:                   # --resume of a finished sweep: nothing to run
+        print(f"dfl sweep: the sweep in {done.out} is already complete ({_runs(done.summary.get('runs', 0))}); "
+              f"nothing to resume. Its report: {done.out / 'report.md'}, {done.out / 'report.html'}")
+        return 0
     workers = (os.cpu_count() or 1) if args.workers is None and not args.scheduler else args.workers
     where = (f"scheduler {args.scheduler}" if args.scheduler else "this process" if workers == 0 else
              f"{workers} local worker process{'es' if workers != 1 else ''}")
     if not args.quiet:
-        print(f"dfl sweep: {plan.total} runs ({plan.n_grid_points} grid point(s) x {plan.runs_per_point} "
+        print(f"dfl sweep: {_runs(plan.total)} ({plan.n_grid_points} grid point(s) x {plan.runs_per_point} "
               f"draw(s)) on {where}", file=sys.stderr)
         from .._numba_cache import COLD_START_NOTICE, configure
         from ..simulate.engine import kernels_cached
@@ -92,27 +125,25 @@ def _run_sweep(args) -> int:
         if not args.scheduler and not kernels_cached(continuous=False, inductance=study.plant().motors.has_inductance):
             print(f"dfl sweep: {COLD_START_NOTICE.format(dir=configure())}", file=sys.stderr)
     progress = _SweepProgress(enabled=not args.quiet)
-    with contextlib.ExitStack() as stack:
-        client = None
-        if args.scheduler or workers:
-            from dask.distributed import Client
-            if args.scheduler:
-                client = stack.enter_context(Client(args.scheduler))
-            else:
-                cluster = stack.enter_context(local_cluster(workers))
-                client = stack.enter_context(Client(cluster))
-        try:
+    result = None
+    try:
+        with contextlib.ExitStack() as stack:
+            client = None
+            if args.scheduler or workers:
+                from dask.distributed import Client
+                if args.scheduler:
+                    client = stack.enter_context(Client(args.scheduler))
+                else:
+                    cluster = stack.enter_context(local_cluster(workers))
+                    client = stack.enter_context(Client(cluster))
             result = run_sweep(study, args.out, client=client, runs=args.runs, seed=args.seed, resume=args.resume,
                                batch_runs=args.batch_runs, progress=progress, plan=plan)
-        except KeyboardInterrupt:
-            from ..sweep.store import partial_dir
-            print(f"\ndfl sweep: interrupted; {args.out} was not written. The runs done so far are in "
-                  f"{partial_dir(args.out)}: continue with `dfl sweep {args.config or ''} --out {args.out} "
-                  f"--resume`", file=sys.stderr)
-            return 130
+    except KeyboardInterrupt as exc:       # at any point, the cluster's start and stop included
+        print("\n" + _interrupted_text(exc, args, finished=result is not None), file=sys.stderr)
+        return 130
+    assert result is not None
     s = result.summary
-    print(f"dfl sweep: {result.total_runs} runs in {result.out_dir} ({result.wall_time_s:.1f} s, "
-          f"{result.runs_executed} run now): {', '.join(result.files)}")
+    print(_finished_line(result))
     print("  status:   " + ", ".join(f"{k} {v}" for k, v in s["status_counts"].items()))
     print("  verdicts: " + ", ".join(f"{k} {v}" for k, v in s["verdict_counts"].items()))
     print(f"  report   {result.out_dir / 'report.md'}, {result.out_dir / 'report.html'}")
