@@ -22,17 +22,8 @@ import argparse  # noqa: E402  (after the thread settings above, which must prec
 import statistics  # noqa: E402
 import time  # noqa: E402
 
-SWEEP = '''
-[sweep]
-seed = 2026
-runs = {runs}
-[sweep.random]
-"simulation.mismatch.mass_scale" = {{ uniform = [0.8, 1.2] }}
-"simulation.mismatch.payload_kg" = {{ uniform = [0.0, 5.0] }}
-"simulation.mismatch.km_scale" = {{ uniform = [0.9, 1.1] }}
-"simulation.mismatch.kb_scale" = {{ uniform = [0.9, 1.1] }}
-"simulation.mismatch.R_scale" = {{ uniform = [0.9, 1.1] }}
-'''
+from bench_sweep import SWEEP  # noqa: E402  (the Monte Carlo of bench_sweep.py; this folder is on sys.path)
+
 #: L/R = 1 ms on every joint (the study's R: 2.1 ohm on joints 1-3, 4.0 ohm on 4-6; docs/puma560-inductance.md)
 L_H = "L = [2.1e-3, 2.1e-3, 2.1e-3, 4.0e-3, 4.0e-3, 4.0e-3]"
 
