@@ -411,3 +411,21 @@ def test_error_distribution_figure_labels_its_axis_and_keeps_the_legend_off_the_
     assert drawn
     for line in drawn:
         assert not legend.overlaps(line.get_window_extent(renderer)), line
+
+
+def test_one_run_reads_as_one_run_and_the_resume_hint_has_no_gap(tmp_path):
+    """'1 runs executed by this call' and 'dfl sweep  --out ...' (two spaces without a study file) are gone."""
+    import argparse
+
+    from dfl.cli.sweep import _interrupted_text
+    from dfl.sweep.store import partial_dir
+
+    study = sweep_study('[sweep]\n[sweep.grid]\n"simulation.mismatch.payload_kg" = [0.0]\n', duration_s=0.05)
+    res = run_sweep(study, tmp_path / "one", figures=False)
+    text = (tmp_path / "one" / "report.md").read_text()
+    assert "1 run: 1 grid point(s)" in text and "(1 run executed by this call" in text, text
+    out = tmp_path / "cut"
+    partial_dir(out).mkdir()
+    hint = _interrupted_text(KeyboardInterrupt(), argparse.Namespace(config=None, out=out), finished=False)
+    assert f"continue with `dfl sweep --out {out} --resume`" in hint, hint
+    assert res.summary["runs"] == 1

@@ -55,8 +55,9 @@ def _interrupted_text(exc: KeyboardInterrupt, args, *, finished: bool) -> str:
     if finished or (isinstance(exc, SweepInterrupted) and exc.complete):
         return f"dfl sweep: interrupted as the sweep finished; {args.out} is complete"
     if partial_dir(args.out).exists():
+        again = " ".join(["dfl sweep", *([args.config] if args.config else []), "--out", str(args.out), "--resume"])
         return (f"dfl sweep: interrupted; {args.out} was not written. The runs done so far are in "
-                f"{partial_dir(args.out)}: continue with `dfl sweep {args.config or ''} --out {args.out} --resume`")
+                f"{partial_dir(args.out)}: continue with `{again}`")
     return f"dfl sweep: interrupted before any run; {args.out} was not written"
 
 

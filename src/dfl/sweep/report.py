@@ -232,10 +232,12 @@ def plot_sampling_map(summary: dict, ts_key: str = "design.Ts_s", method_key: st
 # --------------------------------------------------------------------------- report
 def report_markdown(summary: dict, plan: SweepPlan, figures: list[str], run_info: dict) -> str:
     spec_mrad = plan.spec_rad * 1e3
+    done = int(run_info.get('runs_executed', 0))
     lines = [f"# Sweep report: {summary['study']}", "",
-             f"{summary['runs']} runs: {plan.n_grid_points} grid point(s) x {plan.runs_per_point} draw(s), "
+             f"{summary['runs']} run{'s' if summary['runs'] != 1 else ''}: {plan.n_grid_points} grid point(s) x "
+             f"{plan.runs_per_point} draw(s), "
              f"seed {plan.seed}. Wall time of the runs: {run_info.get('wall_time_s', math.nan):.1f} s "
-             f"({run_info.get('runs_executed', 0)} runs executed by this call, "
+             f"({done} run{'s' if done != 1 else ''} executed by this call, "
              f"{run_info.get('workers', 0) or 'no'} Dask worker(s)). Integrator tolerances rtol = {plan.rtol:g}, "
              f"atol = {plan.atol:g}.", ""]
     if plan.grid:
