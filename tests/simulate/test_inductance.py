@@ -308,3 +308,28 @@ def test_held_interval_with_inductance_against_radau(puma, tau):
     # 5.4e-9 / 2.4e-12 (3 ms)
     assert errs[2] < 5e-11
     assert errs[0] > 100 * errs[2] and errs[0] > errs[1] > errs[2]
+
+
+def test_a_clipped_hold_voltage_is_flagged_as_saturated_on_every_path(puma):
+    """With a delay the voltage held before the first command is the law's at the initial state; clipped to
+    V_max it is a saturated sample. The rigid-current loop flagged it; the loop with currents and the
+    sampled-law loop clipped it and flagged it only if still beyond V_max after clipping (never)."""
+    Dz = discretize_pd(GAINS, 0.01, "backward")
+    traj = quintic(np.zeros(N), np.zeros(N), 1.0, n_joints=N)
+    x0 = np.zeros(2 * N)
+    x0[N + 1] = 3.0                    # 3 rad/s on joint 2: its back-EMF alone needs more than V_max
+    from dfl.control.laws import DigitalComputedTorqueLaw
+
+    law = DigitalComputedTorqueLaw(controller=Dz, model=puma)
+    V_law, _ = law.hold_voltage(x0[:N], x0[N:], np.zeros(N))
+    assert abs(V_law[1]) > puma.motors.V_max[1]
+    runs = {"rigid": simulate_digital(puma, Dz, GAINS, traj, 0.03, x0=x0, delay_samples=1, check_joint_limits=False),
+            "currents": simulate_digital(with_tau(puma, 1e-3), Dz, GAINS, traj, 0.03, x0=x0, delay_samples=1,
+                                         check_joint_limits=False),
+            "sampled": simulate_sampled(with_tau(puma, 1e-3),
+                                        DigitalComputedTorqueLaw(controller=Dz, model=puma), traj,
+                                        0.03, x0=x0, delay_samples=1, check_joint_limits=False)}
+    for name, r in runs.items():
+        # the output point at t = 0 carries the held voltage (the first command applies from t = Ts)
+        assert r.t[0] == 0.0 and abs(r.V[0, 1]) == pytest.approx(puma.motors.V_max[1], rel=1e-15), name
+        assert r.saturated[0, 1] and not r.saturated[0, 0], name

@@ -202,9 +202,7 @@ def simulate_sampled(plant: Plant, law, trajectory: Trajectory, duration: float,
     t_samples = np.arange(K) * Ts
     qd_s, qdd_s, qddd_s = trajectory.evaluate(t_samples)
     Vmax = np.array(m.V_max, dtype=float)
-    V_hold, _ = law.hold_voltage(x0[:n], x0[n:], qddd_s[0])
-    V_hold = np.clip(V_hold, -Vmax, Vmax) if saturate else V_hold
-    sat_hold = np.abs(V_hold) > Vmax
+    V_hold, sat_hold = electric_hold_voltage(law, x0, qddd_s[0], Vmax, saturate)
     electric = m.has_inductance
     if i0 is None:
         i_init = m.current(V_hold, x0[n:])
@@ -349,17 +347,20 @@ def _result(plant, trajectory, meta, method, Ts, d, t_samples, S_arr, Sats, Tout
 
 
 def electric_hold_voltage(law, x0, qdd_d0, V_max, saturate: bool) -> tuple[np.ndarray, np.ndarray]:
-    """The hold voltage of :func:`simulate_digital_electric` (V, (n,)) and its saturation flags (n,).
+    """The hold voltage of :func:`simulate_digital_electric` and :func:`simulate_sampled` (V, (n,))
+    and its saturation flags (n,).
 
     ``law.hold_voltage`` at ``x0 = (q0, qd0)`` (2n,) and ``qdd_d0`` (n,, rad/s^2), clipped to
-    ``+-V_max`` (n,, V) when ``saturate``; flagged where it is beyond ``V_max`` after that
-    (never, when clipped). The initial currents are the steady ones of this voltage
-    (``Motors.current``). ``dfl sweep`` starts its runs with inductance by this rule too.
+    ``+-V_max`` (n,, V) when ``saturate``; flagged where the law's voltage is beyond ``V_max``
+    (clipped or not: the rule of :func:`dfl.control.laws.saturate`, which the rigid-current
+    loop of ``simulate_digital`` applies to its hold voltage). The initial currents are the
+    steady ones of this voltage (``Motors.current``). ``dfl sweep`` starts its runs with
+    inductance by this rule too.
     """
     n = np.asarray(qdd_d0).shape[0]
-    V_hold, _ = law.hold_voltage(x0[:n], x0[n:], qdd_d0)
-    V_hold = np.clip(V_hold, -V_max, V_max) if saturate else V_hold
-    return V_hold, np.abs(V_hold) > V_max
+    V_hold, law_flags = law.hold_voltage(x0[:n], x0[n:], qdd_d0)   # a law with its own V_max clipped already
+    flags = (np.abs(V_hold) > V_max) | np.asarray(law_flags, dtype=bool)
+    return (np.clip(V_hold, -V_max, V_max) if saturate else V_hold), flags
 
 
 def simulate_digital_electric(plant: Plant, controller, controller_plant: Plant, trajectory: Trajectory,
