@@ -457,3 +457,18 @@ def test_a_motor_table_without_coulomb_friction_gets_the_table_without_that_row(
     cell = t.cell("everything", "tustin", 1)
     assert cell.max_abs_error_rad == max(run["max_abs_error_rad"])
     assert cell.saturated_fraction == max(run["saturated_fraction"])
+
+
+def test_default_cases_of_a_study_without_friction_run():
+    """sensitivity_runs(study) of a motor table without Coulomb friction (examples/ur5) stopped with
+    'simulation.mismatch.coulomb: the motor table has no Coulomb friction' (default_cases had a friction case)."""
+    from pathlib import Path
+
+    ur5 = load_study(Path(__file__).resolve().parents[2] / "examples" / "ur5" / "study.toml")
+    assert not ur5.has_coulomb_friction
+    cases = default_cases(ur5.n, coulomb=False)
+    assert not any(c.changes.get("coulomb") for c in cases)
+    assert len(cases) == len(default_cases(ur5.n)) - 1
+    rows = sensitivity_runs(ur5, cases[:2], duration=0.05)
+    assert len(rows) == 2 and all(r.max_abs_error_rad is not None for r in rows)
+    assert len(sensitivity_runs(ur5, None, duration=0.05)) == len(cases)

@@ -82,23 +82,28 @@ class SensitivityRow:
                 "verdict_evidence": None if self.verdict is None else self.verdict.to_dict()}
 
 
-def default_cases(n: int, counts: float = DEFAULT_ENCODER_COUNTS) -> tuple:
+def default_cases(n: int, counts: float = DEFAULT_ENCODER_COUNTS, *, coulomb: bool = True) -> tuple:
     """The paper's Tustin loop with one change each, then the alternatives with all of them.
 
-    ``counts`` is the encoder resolution, counts per motor revolution. (The full table of
+    ``counts`` is the encoder resolution, counts per motor revolution. ``coulomb=False`` (a
+    motor table without Coulomb friction, ``Study.has_coulomb_friction``): no friction case,
+    and "all of the above" is all the others, as in
+    :func:`dfl.report.sensitivity.default_perturbations`. (The full table of
     :func:`sensitivity_table` runs every perturbation on every design; these cases are a
     short list for quick checks.)
     """
     heavy = {"mass_scale": tuple([1.2] * n), "payload_kg": 1.0}
     enc = {"encoder_counts": tuple([counts] * n), "velocity": "backward_difference"}
-    everything = {"delay_samples": 1, **enc, **heavy, "coulomb": True}
+    friction = {"coulomb": True} if coulomb else {}
+    everything = {"delay_samples": 1, **enc, **heavy, **friction}
     return (
         SensitivityCase("Tustin, as the paper", {"method": "tustin"}),
         SensitivityCase("Tustin, one-sample computation delay", {"method": "tustin", "delay_samples": 1}),
         SensitivityCase(f"Tustin, encoder {counts:g} counts/rev, backward-difference velocity",
                         {"method": "tustin", **enc}),
         SensitivityCase("Tustin, true masses +20 %, 1 kg payload (model error)", {"method": "tustin", **heavy}),
-        SensitivityCase("Tustin, motor Coulomb friction in the plant", {"method": "tustin", "coulomb": True}),
+        *([SensitivityCase("Tustin, motor Coulomb friction in the plant", {"method": "tustin", "coulomb": True})]
+          if coulomb else []),
         SensitivityCase("Tustin, all of the above", {"method": "tustin", **everything}),
         SensitivityCase("backward difference, all of the above", {"method": "backward", **everything}),
         SensitivityCase("filtered PD (Tustin), all of the above", {"method": "filtered_tustin", **everything}),
@@ -210,7 +215,7 @@ def start_sensitivity_runs(study, cases=None, *, duration: float | None = None, 
 
     nominal = study.simulation_options()
     base = nominal if duration is None else dataclasses.replace(nominal, duration_s=float(duration))
-    cases = default_cases(study.n) if cases is None else tuple(cases)
+    cases = default_cases(study.n, coulomb=study.has_coulomb_friction) if cases is None else tuple(cases)
     groups: list = []
     for i, case in enumerate(cases):
         task = (i, case.label, _options(study, base, case.changes))
