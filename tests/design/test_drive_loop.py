@@ -505,3 +505,18 @@ def test_mismatched_loop_with_currents_delay_and_backward_difference_equals_simu
     # 2.4e-10 measured (the integrator at rtol 1e-13, the differences' own error); the law that knows the plant: 0.83
     assert worst < 1e-8
     assert off > 5e-2
+
+
+def test_the_table_says_when_the_armature_currents_are_states():
+    c = discretize_pd(lqr_gains(), 0.01)
+    plain = analyze_drive_loop(c, PLANT, POSE)
+    L = PLANT.with_motors(PLANT.motors.replace(L=PLANT.motors.R * 1e-3))
+    withL = analyze_drive_loop(c, L, POSE)
+    assert plain.current_states == 0 and withL.current_states == 6
+    assert withL.to_dict()["current_states"] == 6
+    from dfl.design import format_drive_loop_table
+
+    assert "armature currents" not in format_drive_loop_table([plain])
+    assert "the armature currents of 6 joints (motors with L > 0) are states" in format_drive_loop_table([withL])
+    # 12 states of the arm, 6 currents, the compensators: the poles count them
+    assert withL.poles.size == plain.poles.size + 6

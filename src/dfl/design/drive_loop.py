@@ -64,6 +64,8 @@ class DriveLoopAnalysis:
     stable : bool
         ``max_pole_magnitude < 1``.
     verdict : str
+    current_states : int
+        Number of armature currents among the states (the joints whose motors have ``L > 0``).
     """
 
     method: str
@@ -77,6 +79,7 @@ class DriveLoopAnalysis:
     dominant_pole: complex
     stable: bool
     verdict: str
+    current_states: int = 0
 
     def to_dict(self) -> dict:
         return {"method": self.method, "Ts_s": self.Ts, "delay_samples": self.delay_samples,
@@ -84,7 +87,7 @@ class DriveLoopAnalysis:
                 "electrical_poles_rad_s": self.electrical_poles_rad_s.tolist(),
                 "max_pole_magnitude": self.max_pole_magnitude,
                 "dominant_pole": [self.dominant_pole.real, self.dominant_pole.imag],
-                "stable": self.stable, "verdict": self.verdict}
+                "stable": self.stable, "verdict": self.verdict, "current_states": self.current_states}
 
 
 def _compensator_ss(num, den):
@@ -292,8 +295,9 @@ def analyze_drive_loop(controller, plant, pose, *, delay_samples: int = 0, veloc
         raise ValueError(f"the controller has {controller.num.shape[0]} joints but the plant has {n}")
     Dm = plant.D(q)
     B = np.diag(plant.motors.reflected_damping)
+    nL = 0
     if plant.motors.has_inductance or _is_mismatched(plant, controller_plant):   # (it linearizes on its own)
-        Acl, _ = drive_loop_matrix_inductance(controller, plant, q, delay_samples=delay_samples, velocity=velocity,
+        Acl, nL = drive_loop_matrix_inductance(controller, plant, q, delay_samples=delay_samples, velocity=velocity,
                                               include_gravity=include_gravity, controller_plant=controller_plant)
     else:
         G = _gravity_stiffness(plant, q) if include_gravity else None
@@ -311,7 +315,8 @@ def analyze_drive_loop(controller, plant, pose, *, delay_samples: int = 0, veloc
                    f"(grows x{rmax:.3f} per sample, x{growth:.3g} per second)")
     return DriveLoopAnalysis(method=controller.method, Ts=float(controller.Ts), delay_samples=int(delay_samples),
                              velocity=velocity, pose=q, electrical_poles_rad_s=elec, poles=poles,
-                             max_pole_magnitude=rmax, dominant_pole=dom, stable=rmax < 1.0, verdict=verdict)
+                             max_pole_magnitude=rmax, dominant_pole=dom, stable=rmax < 1.0, verdict=verdict,
+                             current_states=int(nL))
 
 
 def analyze_drive_loops(design, plant, pose, *, velocity: str = "sampled") -> tuple:
@@ -341,8 +346,10 @@ def format_drive_loop_table(analyses) -> str:
     a0 = analyses[0]
     pose = ", ".join(f"{x:.3g}" for x in a0.pose)
     elec = ", ".join(f"{x:.3g}" for x in a0.electrical_poles_rad_s)
+    currents = (f"; the armature currents of {a0.current_states} joint{'s' if a0.current_states != 1 else ''} "
+                f"(motors with L > 0) are states" if a0.current_states else "")
     lines = [f"  linearized at rest at q = [{pose}] rad; velocity: {a0.velocity}; "
-             f"motor damping D^-1 B has eigenvalues [{elec}] 1/s",
+             f"motor damping D^-1 B has eigenvalues [{elec}] 1/s{currents}",
              f"  {'method':<16s} {'Ts [s]':>7s} {'d':>2s} {'max|z|':>8s}  verdict"]
     for a in analyses:
         lines.append(f"  {a.method:<16s} {a.Ts:>7.4g} {a.delay_samples:>2d} {a.max_pole_magnitude:>8.4f}  {a.verdict}")
