@@ -161,6 +161,12 @@ def test_reproduce_short_horizon(capsys, tmp_path):
                        "--quiet")
     assert code == 0
     assert "report.md" in out and (tmp_path / "r" / "report.md").is_file()
+    # the long horizon's verdict counts, as summary.json has them (the HTML page showed them, the CLI did not)
+    claims = json.loads((tmp_path / "r" / "summary.json").read_text())["claims"]
+    longs = [c["verdict_long"] for c in claims if c.get("verdict_long") is not None]
+    assert longs
+    assert (f"  over the long horizon ({len(longs)} claims about simulated behaviour): "
+            + ", ".join(f"{v}: {longs.count(v)}" for v in dict.fromkeys(longs))) in out, out
 
 
 def test_simulate_refuses_a_csv_outside_the_joint_limits_unless_allowed(capsys, tmp_path):

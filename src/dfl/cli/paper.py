@@ -69,6 +69,10 @@ def _run_reproduce(args) -> int:
     print(f"  summary  {result.out_dir / 'summary.json'}")
     print(f"  figures  {result.out_dir}/fig*.png")
     print("claims: " + ", ".join(f"{v}: {verdicts.count(v)}" for v in dict.fromkeys(verdicts)))
+    longs = [c.verdict_long for c in result.claims if c.verdict_long is not None]
+    if longs:
+        print(f"  over the long horizon ({len(longs)} claims about simulated behaviour): "
+              + ", ".join(f"{v}: {longs.count(v)}" for v in dict.fromkeys(longs)))
     for c in result.claims:
         if c.verdict not in ("agrees", "holds"):
             print(f"  {c.verdict:<22s} {c.claim}: {c.ours}")
