@@ -372,6 +372,44 @@ def test_run_radius_is_that_of_the_mismatched_plant(base):
     assert batch.run_spectral_radius(cfg, {}) == radii[0]
 
 
+def test_run_radius_of_concurrent_threads_is_each_runs_own(monkeypatch):
+    """A configuration is cached per process and a Dask worker with several threads runs tasks of it at
+    once: with one shared pinocchio copy, a run whose inertias another thread replaced before its mass
+    matrix was computed got the other run's radius. Thread A is held just before its mass matrix while
+    this thread computes the radius of another run; A's radius is still its own (the sequential one)."""
+    import threading
+
+    import dfl.models.arm as arm
+    from dfl.sweep import batch
+    from dfl.sweep.runner import sweep_context
+
+    study = sweep_study('[sweep]\n[sweep.grid]\n"simulation.mismatch.payload_kg" = [0.0]\n', duration_s=None)
+    cfg = batch.prepare_config(sweep_context(study, plan_sweep(study)), {})
+    assert cfg.error is None, cfg.error
+    M = "simulation.mismatch."
+    fast_a, fast_b = {M + "payload_kg": 0.0}, {M + "payload_kg": 5.0, M + "mass_scale": 1.2}
+    rho_a, rho_b = batch.run_spectral_radius(cfg, fast_a), batch.run_spectral_radius(cfg, fast_b)
+    assert rho_a != rho_b
+    inside, done = threading.Event(), threading.Event()
+    mass_matrix = arm.symmetric_mass_matrix
+
+    def held(model, data, q):
+        if threading.current_thread().name == "A":
+            inside.set()
+            assert done.wait(60.0)
+        return mass_matrix(model, data, q)
+
+    monkeypatch.setattr(arm, "symmetric_mass_matrix", held)
+    got = {}
+    thread = threading.Thread(target=lambda: got.update(a=batch.run_spectral_radius(cfg, fast_a)), name="A")
+    thread.start()
+    assert inside.wait(60.0)
+    got["b"] = batch.run_spectral_radius(cfg, fast_b)
+    done.set()
+    thread.join(60.0)
+    assert got == {"a": rho_a, "b": rho_b}
+
+
 @pytest.mark.parametrize("span", [(0.0045, 0.0149), (0.0075, 0.0175), (0.00101, 0.00109), (0.002, 0.05), (1e-4, 0.9)])
 def test_error_distribution_figure_labels_its_axis_and_keeps_the_legend_off_the_boxes(tmp_path, span):
     """The log x axis of fig_error_distribution.png labelled only '10^-2' for a sweep of 4.5-15 mrad

@@ -28,6 +28,7 @@ import dataclasses
 import json
 import math
 import os
+import threading
 import traceback
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -131,8 +132,6 @@ def prepare_config(ctx: SweepContext, config: dict) -> _Config:
 
 def _build_config(ctx: SweepContext, config: dict) -> _Config:
     from ..control.laws import DigitalComputedTorqueLaw, encoder_resolution
-    import pinocchio as pin
-
     from ..design.drive_loop import DriveLoopLaw
     from ..models.compiled import _rotation_from_z
     from ..report.reproduce import hold_pose
@@ -175,10 +174,8 @@ def _build_config(ctx: SweepContext, config: dict) -> _Config:
     placement = payload_placement(base.arm)
     Q_last = _rotation_from_z(params.axis[-1])
     pose = hold_pose(study)
-    workspace = pin.Model(base.arm.model)    # the runs' inertias are set in this copy (never handed out)
     drive_loop = _DriveLoopCase(DriveLoopLaw.of(controller, model, pose, delay_samples=opts.delay_samples,
-                                                velocity=opts.velocity), base, workspace, workspace.createData(),
-                                placement)
+                                                velocity=opts.velocity), base, _Workspace(base.arm.model), placement)
     q_d_out, _, _ = traj.evaluate(np.append(t_samples, T))
     loop = DigitalLoop(
         n_samples=K, Ts=Ts, t_end=T, model=controller_model(model),
@@ -207,15 +204,38 @@ def _build_config(ctx: SweepContext, config: dict) -> _Config:
     return dataclasses.replace(cfg, spectral_radius=run_spectral_radius(cfg, {}))
 
 
+class _Workspace:
+    """Pinocchio copies of a model (and their data) that take a run's link inertias: one per thread.
+
+    A configuration is cached per process and a Dask worker may run several tasks of it in
+    threads at once (``Client()``'s default cluster, an existing one's multi-threaded
+    workers): a shared copy would give one run's radius another run's inertias. The copies
+    are never handed out; the model copied is not changed.
+    """
+
+    def __init__(self, model) -> None:
+        self._model = model
+        self._local = threading.local()
+
+    def get(self) -> tuple:
+        """This thread's ``(pinocchio.Model, pinocchio.Data)`` copy."""
+        pair = getattr(self._local, "pair", None)
+        if pair is None:
+            import pinocchio as pin
+
+            model = pin.Model(self._model)
+            pair = self._local.pair = (model, model.createData())
+        return pair
+
+
 class _DriveLoopCase(NamedTuple):
     """What the drive-loop analysis of a configuration's runs shares: the law's side, the
-    simulated plant before a run's mismatch, a pinocchio model and data that take each run's
-    link inertias, and where a payload sits on the last link."""
+    simulated plant before a run's mismatch, the pinocchio copies that take each run's
+    link inertias (:class:`_Workspace`), and where a payload sits on the last link."""
 
     law: object
     base: object
-    model: object
-    data: object
+    workspace: _Workspace
     placement: object
 
 
@@ -230,24 +250,26 @@ def _mismatch_values(cfg: _Config, fast: dict) -> dict:
     return vals
 
 
-def _run_model(cfg: _Config, fast: dict) -> dict:
-    """Set the run's link inertias in the configuration's pinocchio copy; its motor constants.
+def _run_model(cfg: _Config, fast: dict) -> tuple:
+    """Set the run's link inertias in this thread's pinocchio copy of the configuration; its motor constants.
 
     The plant :func:`dfl.simulate.mismatched_plant` builds for the mismatch values ``fast``, by
     its rules (:func:`dfl.simulate.engine.mismatch_inertias`, motor constants times their
-    factors), without building a Plant: the same numbers, a third of the cost. Returns
-    ``{"Jm", "bm", "km", "kb", "R": (n,)}``, the run's scaled motor constants.
+    factors), without building a Plant: the same numbers, a third of the cost. Returns the
+    copy's ``(pinocchio.Model, pinocchio.Data)`` and ``{"Jm", "bm", "km", "kb", "R": (n,)}``,
+    the run's scaled motor constants.
     """
     from ..simulate.engine import mismatch_inertias
 
     case = cfg.arrays["drive_loop"]
     vals = _mismatch_values(cfg, fast)
     n = cfg.n
+    model, data = case.workspace.get()
     for j, inertia in enumerate(mismatch_inertias(case.base.arm.model, _per_joint(vals["mass_scale"], n),
                                                   float(vals["payload_kg"]), vals["payload_com_m"], case.placement), 1):
-        case.model.inertias[j] = inertia
+        model.inertias[j] = inertia
     m = case.base.motors
-    return {name: np.asarray(getattr(m, name)) * _per_joint(vals[key], n) for key, name in _MOTOR_KEYS}
+    return model, data, {name: np.asarray(getattr(m, name)) * _per_joint(vals[key], n) for key, name in _MOTOR_KEYS}
 
 
 def run_electric_side(cfg: _Config, fast: dict) -> tuple:
@@ -265,8 +287,9 @@ def run_electric_side(cfg: _Config, fast: dict) -> tuple:
     case = cfg.arrays["drive_loop"]
     start = cfg.arrays["start"]
     n = cfg.n
-    motors = case.base.motors.replace(**_run_model(cfg, fast))
-    D = symmetric_mass_matrix(case.model, case.data, start.x0[:n]) + np.diag(motors.reflected_inertia)
+    model, data, scaled = _run_model(cfg, fast)
+    motors = case.base.motors.replace(**scaled)
+    D = symmetric_mass_matrix(model, data, start.x0[:n]) + np.diag(motors.reflected_inertia)
     return electric_bundle(motors, np.diag(D)), motors.current(start.V_hold, start.x0[n:])
 
 
@@ -286,8 +309,8 @@ def run_spectral_radius(cfg: _Config, fast: dict) -> float:
 
     case = cfg.arrays["drive_loop"]
     n = cfg.n
-    model, data, q = case.model, case.data, case.law.pose
-    scaled = _run_model(cfg, fast)
+    q = case.law.pose
+    model, data, scaled = _run_model(cfg, fast)
     m = case.base.motors
     try:
         D = symmetric_mass_matrix(model, data, q) + np.diag(scaled["Jm"] / m.r**2)
