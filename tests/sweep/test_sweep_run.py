@@ -467,3 +467,23 @@ def test_one_run_reads_as_one_run_and_the_resume_hint_has_no_gap(tmp_path):
     hint = _interrupted_text(KeyboardInterrupt(), argparse.Namespace(config=None, out=out), finished=False)
     assert f"continue with `dfl sweep --out {out} --resume`" in hint, hint
     assert res.summary["runs"] == 1
+
+
+def test_each_thread_gets_its_own_configuration():
+    """The compiled loop writes its carried buffers (the configuration's arrays) during a run: two threads of
+    one Dask worker must not share them. prepare_config caches per thread; within a thread, once."""
+    import threading
+
+    from dfl.sweep import batch
+    from dfl.sweep.runner import sweep_context
+
+    study = sweep_study('[sweep]\n[sweep.grid]\n"simulation.mismatch.payload_kg" = [0.0]\n', duration_s=0.05)
+    ctx = sweep_context(study, plan_sweep(study))
+    here = batch.prepare_config(ctx, {})
+    assert batch.prepare_config(ctx, {}) is here
+    other = []
+    t = threading.Thread(target=lambda: other.append(batch.prepare_config(ctx, {})))
+    t.start()
+    t.join()
+    assert other[0] is not here and other[0].arrays["loop"] is not here.arrays["loop"]
+    assert other[0].spectral_radius == here.spectral_radius

@@ -87,11 +87,13 @@ class SweepContext:
 # --------------------------------------------------------------------------- configurations
 _CACHE: dict = {}
 _CACHE_LIMIT = 64
+_CACHE_LOCK = threading.Lock()
 
 
 def clear_cache() -> None:
     """Forget the prepared configurations of this process."""
-    _CACHE.clear()
+    with _CACHE_LOCK:
+        _CACHE.clear()
 
 
 @dataclass
@@ -115,18 +117,22 @@ def _per_joint(value, n: int) -> np.ndarray:
 
 
 def prepare_config(ctx: SweepContext, config: dict) -> _Config:
-    """The shared part of every run whose non-plant keys have the values ``config`` (cached per process)."""
-    key = (ctx.fingerprint, json.dumps(config, sort_keys=True))
-    hit = _CACHE.get(key)
+    """The shared part of every run whose non-plant keys have the values ``config`` (cached per process
+    and thread: the compiled loop's carried buffers in it are written by each run, so the threads of a
+    multi-threaded Dask worker each get their own)."""
+    key = (threading.get_ident(), ctx.fingerprint, json.dumps(config, sort_keys=True))
+    with _CACHE_LOCK:
+        hit = _CACHE.get(key)
     if hit is not None:
         return hit
-    if len(_CACHE) >= _CACHE_LIMIT:
-        _CACHE.pop(next(iter(_CACHE)))
     try:
         cfg = _build_config(ctx, config)
     except Exception as exc:  # a bad combination or a failing build: every run of it becomes an error row
         cfg = _Config(None, f"{type(exc).__name__}: {exc}", ctx.plan.n_joints, 0, 0.0, 0.0, math.nan, {}, {})
-    _CACHE[key] = cfg
+    with _CACHE_LOCK:
+        while len(_CACHE) >= _CACHE_LIMIT:
+            _CACHE.pop(next(iter(_CACHE)))
+        _CACHE[key] = cfg
     return cfg
 
 
