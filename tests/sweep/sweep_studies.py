@@ -38,3 +38,22 @@ def sweep_study(sweep: str = SMALL, base: Path = PUMA, duration_s: float | None 
         assert "duration_s = 2.0" in text
         text = text.replace("duration_s = 2.0", f"duration_s = {duration_s}", 1)
     return parse_study(text + sweep, base.parent, f"{base.name} + test sweep")
+
+
+class TypeSpy:
+    """Records the numba argument types of each call of ``module.name`` under the current ``caller``
+    (``"api"`` first, then what the test sets): numba compiles one specialization per tuple of
+    argument types (dtype, dimensions, layout and read-only flag included)."""
+
+    def __init__(self, monkeypatch, module, name: str):
+        from numba import typeof
+
+        real = getattr(module, name)
+        self.types: dict[str, set] = {"api": set(), "sweep": set()}
+        self.caller = "api"
+
+        def spy(*args):
+            self.types[self.caller].add(tuple(typeof(a) for a in args))
+            return real(*args)
+
+        monkeypatch.setattr(module, name, spy)

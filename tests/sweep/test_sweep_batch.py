@@ -5,8 +5,7 @@ the loop is called with the argument types of ``Study.simulate_digital`` (one co
 specialization of ``dfl.simulate.kernels.digital_run`` for both)."""
 
 import numpy as np
-from numba import typeof
-from sweep_studies import PUMA, sweep_study
+from sweep_studies import PUMA, TypeSpy, sweep_study
 
 from dfl.simulate import kernels
 from dfl.simulate.engine import DEFAULT_Q_BOUND, DEFAULT_QD_BOUND
@@ -101,15 +100,8 @@ def test_a_run_does_not_depend_on_the_runs_before_it():
 def test_the_sweep_calls_the_digital_loop_with_the_types_of_study_simulate_digital(monkeypatch, tmp_path):
     # numba compiles one specialization per tuple of argument types (array dtype, dimensions,
     # layout and read-only flag included): equal types, one compiled loop and one cache entry
-    real = kernels.digital_run
-    types: dict[str, set] = {"api": set(), "sweep": set()}
-    caller = ["api"]
-
-    def spy(*args):
-        types[caller[0]].add(tuple(typeof(a) for a in args))
-        return real(*args)
-
-    monkeypatch.setattr(kernels, "digital_run", spy)
+    spy = TypeSpy(monkeypatch, kernels, "digital_run")
+    types = spy.types
     study = _study()
     plan = plan_sweep(study)
     _, values = plan.values(0)
@@ -117,7 +109,7 @@ def test_the_sweep_calls_the_digital_loop_with_the_types_of_study_simulate_digit
     api = build_study(apply_overrides(study_data(study), values), study.base_dir, "api")
     api.simulate_digital(rtol=plan.rtol, atol=plan.atol)
     api.simulate_digital(rtol=plan.rtol, atol=plan.atol, output="dense")
-    caller[0] = "sweep"
+    spy.caller = "sweep"
     batch.clear_cache()
     table = batch.run_batch(sweep_context(study, plan), 0, plan.total).to_pandas()
     assert set(table["status"]) == {"ok", "diverged"}

@@ -8,8 +8,7 @@ loop is called with the API's argument types (one compiled specialization)."""
 import numpy as np
 import pandas as pd
 import pytest
-from numba import typeof
-from sweep_studies import sweep_study
+from sweep_studies import TypeSpy, sweep_study
 
 from dfl.design.drive_loop import analyze_drive_loop
 from dfl.models.plant import Plant
@@ -112,20 +111,13 @@ def test_a_run_does_not_depend_on_the_runs_before_it_with_inductance(study_L):
 
 
 def test_the_sweep_calls_the_electric_loop_with_the_types_of_study_simulate_digital(study_L, monkeypatch):
-    real = electric.digital_run_electric
-    types: dict[str, set] = {"api": set(), "sweep": set()}
-    caller = ["api"]
-
-    def spy(*args):
-        types[caller[0]].add(tuple(typeof(a) for a in args))
-        return real(*args)
-
-    monkeypatch.setattr(electric, "digital_run_electric", spy)
+    spy = TypeSpy(monkeypatch, electric, "digital_run_electric")
+    types = spy.types
     plan = plan_sweep(study_L)
     _, values = plan.values(0)
     api = build_study(apply_overrides(study_data(study_L), values), study_L.base_dir, "api")
     api.simulate_digital(rtol=plan.rtol, atol=plan.atol)
-    caller[0] = "sweep"
+    spy.caller = "sweep"
     batch.clear_cache()
     table = batch.run_batch(sweep_context(study_L, plan), 0, 2).to_pandas()
     assert set(table["status"]) == {"ok"}
