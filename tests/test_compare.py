@@ -512,3 +512,33 @@ def test_the_no_winner_clause_names_the_saturating_pair_when_other_runs_are_comp
     assert "(pid and fl_backward saturate;" in sat[0], sat
     pair = [s for s in f["sentences"] if s.startswith("pid vs fl_continuous")]
     assert len(pair) == 1 and "40x fl_continuous's at 0.5 s" in pair[0], f["sentences"]
+
+
+def test_compare_on_the_sweep_engines_workers_equals_the_serial_run(study):
+    """run_compare runs its controller x move-time jobs with dfl.sweep.points.start_map: on two forked
+    workers, in this process, or through a mapper, the results are the same to the last bit, in job order."""
+    from dfl.compare import run_compare
+
+    spec = check_compare_inputs(study, ["pid", "fl_backward"], [2.0, 1.0])
+    here = run_compare(study, spec, workers=0)
+    forked = run_compare(study, spec, workers=2)
+    mapped = run_compare(study, spec, mapper=map)
+    assert [(r.controller, r.move_time_s) for r in here] == [("pid", 2.0), ("pid", 1.0), ("fl_backward", 2.0),
+                                                             ("fl_backward", 1.0)]
+    for a, b, c in zip(here, forked, mapped, strict=True):
+        for name in ("max_error_rad", "rms_error_rad", "peak_voltage_V", "saturated_fraction", "error_rad",
+                     "voltage_V"):
+            assert np.array_equal(getattr(a, name), getattr(b, name)), name
+            assert np.array_equal(getattr(a, name), getattr(c, name)), name
+        assert a.verdict == b.verdict == c.verdict and a.spectral_radius == b.spectral_radius
+
+
+def test_start_map_keeps_item_order_and_raises_a_workers_exception():
+    from dfl.sweep.points import start_map
+
+    assert start_map(abs, [-3, 1, -2], workers=2, cost=lambda i: i).result() == [3, 1, 2]
+    assert start_map(abs, [], workers=2).result() == []
+    with pytest.raises(TypeError):
+        start_map(abs, ["x"], workers=2).result()
+    with pytest.raises(ValueError, match="workers must be an integer >= 0"):
+        start_map(abs, [1], workers=-1)

@@ -29,6 +29,9 @@ def _add_compare(sub) -> None:
     p.add_argument("--out", metavar="DIR", help="write report.md, compare.json, table.csv and figures here")
     _add_force(p)
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="worker processes for the runs (default: one per core; 0: in this process); "
+                        "the results do not depend on it")
     p.set_defaults(func=_run_compare)
 
 
@@ -44,6 +47,8 @@ def _run_compare(args) -> int:
         raise ValueError("give the study once: as STUDY.toml or as --config, not both")
     if args.out is not None:
         check_output_dir(args.out, "--out", force=args.force)
+    if args.workers is not None and args.workers < 0:
+        raise ValueError(f"--workers must be an integer >= 0, got {args.workers}")
     path = args.study or args.config
     study = load_study(path) if path else load_study(builtin_study_path("puma560"))
     ctrls = None if args.controllers is None else [c.strip() for c in args.controllers.split(",") if c.strip()]
@@ -57,7 +62,7 @@ def _run_compare(args) -> int:
                 raise ValueError(f"--move-times: {tok.strip()!r} is not a number (s)") from None
     spec = check_compare_inputs(study, ctrls, times, compensate_inductance=args.compensate_inductance)
     progress = _Progress(stream=sys.stderr, enabled=not args.json)
-    results = run_compare(study, spec, progress=lambda f: progress("compare", f))
+    results = run_compare(study, spec, progress=lambda f: progress("compare", f), workers=args.workers)
     if args.out is not None:
         files = write_compare(study, spec, results, args.out, force=args.force, command=args.command_line)
     if args.json:

@@ -441,12 +441,20 @@ def make_jobs(study, spec: CompareSpec) -> list[CompareJob]:
             for c in spec.controllers for T in spec.move_times_s]
 
 
-def run_compare(study, spec: CompareSpec, *, mapper=map, progress=None) -> list[JobResult]:
-    """Run every job of ``spec`` with ``mapper(run_job, jobs)`` (default: in order, here).
+def run_compare(study, spec: CompareSpec, *, mapper=None, progress=None, workers: int | None = 0) -> list[JobResult]:
+    """Run every job of ``spec``; the results in job order (controller, then move time).
 
-    ``progress(fraction)`` is called after each job when given.
+    By default on the sweep engine's workers (:func:`dfl.sweep.points.start_map`: ``workers``
+    forked processes, 0 in this process, None one per core); with ``mapper``, by
+    ``mapper(run_job, jobs)`` instead (for example a ``dask.distributed`` client's ``map``
+    and ``gather``). The results do not depend on where the jobs ran. ``progress(fraction)``
+    is called as jobs finish when given.
     """
     jobs = make_jobs(study, spec)
+    if mapper is None:
+        from ..sweep.points import start_map
+
+        return start_map(run_job, jobs, workers=workers).result(progress)
     out = []
     for k, res in enumerate(mapper(run_job, jobs)):
         out.append(res)

@@ -40,7 +40,7 @@ from typing import Any, Callable
 
 from .spec import apply_overrides, build_study, study_data
 
-__all__ = ["PointsContext", "points_context", "point_study", "run_points", "start_points", "PointsJob",
+__all__ = ["PointsContext", "points_context", "point_study", "run_points", "start_points", "start_map", "PointsJob",
            "Pending", "start_call", "CallJob"]
 
 
@@ -120,23 +120,43 @@ def run_points(ctx: PointsContext, start: int, stop: int, reduce: Callable) -> l
     return out
 
 
-#: What a forked worker of :func:`start_points` runs with: (context, reduce).
+class _PointTask:
+    """Task ``i`` of :func:`start_points`: ``run_points(ctx, i, i + 1, reduce)``."""
+
+    def __init__(self, ctx: PointsContext, reduce: Callable) -> None:
+        self.ctx, self.reduce = ctx, reduce
+
+    def __call__(self, i: int) -> list:
+        return run_points(self.ctx, i, i + 1, self.reduce)
+
+
+class _MapTask:
+    """Task ``i`` of :func:`start_map`: ``[(i, fn(items[i]))]``."""
+
+    def __init__(self, fn: Callable, items: tuple) -> None:
+        self.fn, self.items = fn, items
+
+    def __call__(self, i: int) -> list:
+        return [(i, self.fn(self.items[i]))]
+
+
+#: What a forked worker runs task ``i`` with (a :class:`_PointTask` or :class:`_MapTask`).
 _WORKER_STATE: tuple = ()
 
 
-def _worker_init(ctx: PointsContext, reduce: Callable) -> None:
+def _worker_init(task: Callable[[int], list]) -> None:
     global _WORKER_STATE
     # a forked worker inherits the parent's signal handlers; the pool stops its workers with
     # SIGTERM, which must end them whatever the parent installed (dfl's CLI turns SIGTERM
     # into SystemExit for its own clean-up)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    _WORKER_STATE = (ctx, reduce)
+    _WORKER_STATE = (task,)
 
 
 def _worker_run(i: int) -> list:
-    ctx, reduce = _WORKER_STATE
+    (task,) = _WORKER_STATE
     try:
-        return run_points(ctx, i, i + 1, reduce)
+        return task(i)
     except Exception as exc:
         # the pool sends the exception back pickled; one that does not unpickle (a class whose
         # __init__ takes other arguments than its args) kills the pool's result thread and the
@@ -167,23 +187,25 @@ _POLL_S = 0.2
 
 
 class PointsJob:
-    """Points running (or to run, in this process) under :func:`start_points`; :meth:`result` waits."""
+    """Tasks running (or to run, in this process) under :func:`start_points` or :func:`start_map`;
+    :meth:`result` waits."""
 
-    def __init__(self, ctx: PointsContext, reduce: Callable, order: list, pool=None, pending=None) -> None:
-        self._ctx, self._reduce, self._order = ctx, reduce, order
+    def __init__(self, task: Callable[[int], list], total: int, order: list, pool=None, pending=None) -> None:
+        self._task, self._total, self._order = task, total, order
         self._pool, self._pending = pool, pending
         self._results: list | None = None
 
     def result(self, progress: Callable | None = None) -> list:
-        """``reduce``'s value per point, in point order; ``progress(fraction)`` as points finish."""
+        """The value per task (``reduce``'s per point, ``fn``'s per item), in task order;
+        ``progress(fraction)`` as tasks finish."""
         if self._results is not None:
             return self._results
-        total = len(self._ctx.points)
+        total = self._total
         rows: list[Any] = [None] * total
         done = 0
         if self._pool is None:
             for i in self._order:
-                for j, row in run_points(self._ctx, i, i + 1, self._reduce):
+                for j, row in self._task(i):
                     rows[j] = row
                 done += 1
                 if progress is not None:
@@ -248,19 +270,34 @@ def start_points(ctx: PointsContext, reduce: Callable, *, workers: int | None = 
     -------
     PointsJob
     """
+    return _start(_PointTask(ctx, reduce), len(ctx.points), workers, cost)
+
+
+def start_map(fn: Callable, items, *, workers: int | None = None,
+              cost: Callable[[int], float] | None = None) -> PointsJob:
+    """Start ``fn(item)`` for every item, as :func:`start_points` starts points (forked workers, or
+    this process with ``workers`` 0); :meth:`PointsJob.result` gives the values in item order.
+
+    ``fn``'s results must pickle; an exception it raises reaches the caller (one that does not
+    unpickle as a RuntimeError with its type and text). ``dfl compare`` runs its
+    controller x move-time jobs with it.
+    """
+    items = tuple(items)
+    return _start(_MapTask(fn, items), len(items), workers, cost)
+
+
+def _start(task: Callable[[int], list], n: int, workers: int | None, cost) -> PointsJob:
     if workers is None:
         workers = os.cpu_count() or 1
     if isinstance(workers, bool) or not (isinstance(workers, int) and workers >= 0):
         raise ValueError(f"workers must be an integer >= 0 (or None for one per core), got {workers!r}")
-    n = len(ctx.points)
     order = list(range(n))
     if cost is not None:
         order.sort(key=lambda i: -cost(i))
     if workers == 0 or n == 0 or "fork" not in multiprocessing.get_all_start_methods():
-        return PointsJob(ctx, reduce, list(range(n)))
-    pool = multiprocessing.get_context("fork").Pool(min(workers, n), initializer=_worker_init,
-                                                    initargs=(ctx, reduce))
-    return PointsJob(ctx, reduce, order, pool, pool.imap_unordered(_worker_run, order))
+        return PointsJob(task, n, list(range(n)))
+    pool = multiprocessing.get_context("fork").Pool(min(workers, n), initializer=_worker_init, initargs=(task,))
+    return PointsJob(task, n, order, pool, pool.imap_unordered(_worker_run, order))
 
 
 class Pending:
