@@ -168,12 +168,9 @@ def _build_config(ctx: SweepContext, config: dict) -> _Config:
                                    V_max_flag=Vmax, delay_samples=opts.delay_samples, quantization=qres,
                                    velocity=opts.velocity)
     electric = m.has_inductance
-    if electric:   # the currents are states: started as dfl simulate starts them (dfl.simulate.sampled)
-        from ..simulate.sampled import electric_hold_voltage
-
-        V_hold, sat_hold = electric_hold_voltage(law, x0, qdd_s[0], Vmax, bool(opts.saturate))
-    else:
-        V_hold, sat_hold = law.hold_voltage(x0[:n], x0[n:], qdd_s[0])
+    # this law has V_max (or V_max_flag): its hold voltage is clipped and flagged by the rule of
+    # dfl.simulate.sampled.electric_hold_voltage, which dfl simulate's loop with currents applies
+    V_hold, sat_hold = law.hold_voltage(x0[:n], x0[n:], qdd_s[0])
     params = base.arm.chain_parameters()
     z = params.z_aligned()
     # where a payload sits (as mismatched_plant), then z-aligned
@@ -274,8 +271,12 @@ def _run_model(cfg: _Config, fast: dict) -> tuple:
     for j, inertia in enumerate(mismatch_inertias(case.base.arm.model, _per_joint(vals["mass_scale"], n),
                                                   float(vals["payload_kg"]), vals["payload_com_m"], case.placement), 1):
         model.inertias[j] = inertia
-    m = case.base.motors
-    return model, data, {name: np.asarray(getattr(m, name)) * _per_joint(vals[key], n) for key, name in _MOTOR_KEYS}
+    return model, data, _scaled_motors(cfg, vals)
+
+
+def _scaled_motors(cfg: _Config, vals: dict) -> dict:
+    """``{"Jm", "bm", "km", "kb", "R": (n,)}``: the study's motor constants times the run's factors ``vals``."""
+    return {name: cfg.base["motors"][name] * _per_joint(vals[key], cfg.n) for key, name in _MOTOR_KEYS}
 
 
 def run_electric_side(cfg: _Config, fast: dict) -> tuple:
@@ -356,7 +357,7 @@ def fast_plant_arrays(cfg: _Config, fast: dict) -> dict:
         Ic[-1] = (Ic[-1] + m1 * (d1 @ d1 * eye - np.outer(d1, d1)) + mp * (d2 @ d2 * eye - np.outer(d2, d2)))
         mass[-1] = mt
         com[-1] = c
-    mot = {name: b["motors"][name] * _per_joint(vals[key], n) for key, name in _MOTOR_KEYS}
+    mot = _scaled_motors(cfg, vals)
     r = b["r"]
     return {"mass": mass, "com": com, "Ic": Ic, "Jr": mot["Jm"] / r**2,
             "Dm": (mot["bm"] + mot["kb"] * mot["km"] / mot["R"]) / r**2, "gain": mot["km"] / (mot["R"] * r)}
