@@ -33,10 +33,12 @@ def study_advisories(study) -> tuple[str, ...]:
     tuple of str
         Empty when there is nothing to say.
     """
+    from ..simulate.required import required_voltage_grid
+
     notes = []
     motors = study.simulation_plants()[0].motors
     traj = study.trajectory()
-    t = np.linspace(0.0, study.simulation_options().duration_s, 2001)
+    t = required_voltage_grid(traj, study.simulation_options().duration_s)   # the motion's grid and breakpoints
     qd = traj.evaluate(t)[1]
     peak = np.abs(qd).max(axis=0)
     limit = motors.no_load_speed
