@@ -74,8 +74,7 @@ def current_report(result: SimulationResult, motors) -> dict:
     if "current_A" in result.metadata:
         cur, source = np.asarray(result.metadata["current_A"]), "state"
     else:
-        cur = (result.V - (motors.kb / motors.r)[None, :] * result.qd) / motors.R[None, :]
-        source = "algebraic"
+        cur, source = motors.current(result.V, result.qd), "algebraic"
     return {"current_source": source, "I_max_A": None, "over_I_max_fraction": None,
             **_current_figures(cur, motors.I_max, result.q.shape[1])}
 
@@ -354,8 +353,8 @@ def electric_hold_voltage(law, x0, qdd_d0, V_max, saturate: bool) -> tuple[np.nd
     ``+-V_max`` (n,, V) when ``saturate``; flagged where the law's voltage is beyond ``V_max``
     (clipped or not: the rule of :func:`dfl.control.laws.saturate`, which the rigid-current
     loop of ``simulate_digital`` applies to its hold voltage). The initial currents are the
-    steady ones of this voltage (``Motors.current``). ``dfl sweep`` starts its runs with
-    inductance by this rule too.
+    steady ones of this voltage (``Motors.current``). ``dfl sweep``'s law carries ``V_max``, so
+    its own ``hold_voltage`` already gives these.
     """
     n = np.asarray(qdd_d0).shape[0]
     V_hold, law_flags = law.hold_voltage(x0[:n], x0[n:], qdd_d0)   # a law with its own V_max clipped already
