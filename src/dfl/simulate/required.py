@@ -122,9 +122,14 @@ def required_voltage_grid(trajectory: Trajectory, duration: float, points: int =
     return np.unique(np.concatenate(t))
 
 
+def _currents_of(plant: Plant, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    """:meth:`Plant.required_current` at each row of the desired states ``(k, n)``, A, shape (k, n)."""
+    k = q.shape[0]
+    return np.array([plant.required_current(q[j], qd[j], qdd[j]) for j in range(k)]).reshape(k, plant.n)
+
+
 def _currents(plant: Plant, trajectory: Trajectory, t: np.ndarray) -> np.ndarray:
-    q, qd, qdd = trajectory.evaluate(t)
-    return np.array([plant.required_current(q[k], qd[k], qdd[k]) for k in range(t.size)]).reshape(t.size, plant.n)
+    return _currents_of(plant, *trajectory.evaluate(t))
 
 
 def required_voltage(plant: Plant, trajectory: Trajectory, duration: float, *,
@@ -162,7 +167,7 @@ def required_voltage(plant: Plant, trajectory: Trajectory, duration: float, *,
     t = required_voltage_grid(trajectory, duration, points)
     q, qd, qdd = trajectory.evaluate(t)
     m = plant.motors
-    cur = _currents(plant, trajectory, t)
+    cur = _currents_of(plant, q, qd, qdd)
     V = m.R * cur + (m.kb / m.r) * qd
     inductive = plant.has_inductance
     if inductive:
