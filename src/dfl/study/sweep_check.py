@@ -220,10 +220,9 @@ NO_INDUCTANCE = ("gives the motors an armature inductance (motors.L > 0), which 
 
 def _check_value(study, data: dict, overrides: dict, where: str, what: str, *, full: bool):
     try:
-        rebuilt = study.rebuilt(apply_overrides(data, overrides), check=full)
+        return study.rebuilt(apply_overrides(data, overrides), check=full)
     except StudyError as exc:
         raise StudyError(where, f"{what}: {exc}") from None
-    return rebuilt
 
 
 def check_sweep(study, section: SweepSection | None = None, *, runs: int | None = None,
