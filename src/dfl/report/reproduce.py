@@ -138,10 +138,9 @@ def run_verdict(result, plant, *, controller=None, trajectory=None, velocity: st
 
 def _digital_kernel_cached() -> bool:
     """Whether numba's on-disk cache already holds the digital loop (then no second process is worth it)."""
-    from .._numba_cache import is_cached
-    from ..simulate import kernels
+    from ..simulate.engine import kernels_cached
 
-    return is_cached(kernels.digital_run)
+    return kernels_cached(continuous=False, inductance=False)
 
 
 def start_digital_precompile(study_source):
