@@ -123,7 +123,7 @@ def _run_sweep(args) -> int:
         from .._numba_cache import COLD_START_NOTICE, configure
         from ..simulate.engine import kernels_cached
 
-        if not args.scheduler and not kernels_cached(continuous=False, inductance=study.plant().motors.has_inductance):
+        if not args.scheduler and not kernels_cached(continuous=False, inductance=study.motors().has_inductance):
             print(f"dfl sweep: {COLD_START_NOTICE.format(dir=configure())}", file=sys.stderr)
     progress = _SweepProgress(enabled=not args.quiet)
     result = None
